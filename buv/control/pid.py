@@ -1,0 +1,190 @@
+"""The PID supervisor of eq. 17: a yaw PID on the target's bearing and a surge PID on its range error.
+
+    f_r1 = P_r dpsi + I_r int dpsi + D_r d(dpsi)/dt,   f_r2 = -f_r1
+    f_x1 = f_x2 = P_x dx + I_x int dx + D_x d(dx)/dt
+    f1 = rho_r1 f_r1 + rho_x1 f_x1,   f2 = rho_r2 f_r2 + rho_x2 f_x2,   both clipped to [-1, 1]
+
+``dpsi`` is the target's bearing ``atan2(y_o, x_o)`` [rad] (the body frame is Fossen's: y to
+starboard, so ``dpsi > 0`` means the target is to the right) and ``dx = x_o - x_c`` [m] the
+target's distance ahead minus the workspace centre's. Fin 1 is the left fin, fin 2 the right one
+and a stronger left fin turns the vehicle right, so with positive gains a target to starboard gives
+``f1 > f2`` (turn towards it), a target too far ahead gives both fins forward and a target too
+close both backward.
+
+The controller is recurrent: the integrals and the previous errors (for the derivative) live in the
+tensordict under ``pid_state`` [N, 5] = (int dpsi [rad s], int dx [m s], previous dpsi [rad],
+previous dx [m], has_prev flag as float), read from the root and written to ``("next", "pid_state")``
+-- TorchRL's ``LSTMModule`` pattern -- so that the state resets with the environment. Append
+``PIDSupervisor.make_primer()`` to the env to declare the key and zero it at (partial) resets.
+The derivative on the first step after a reset is 0 (has_prev = 0).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+from tensordict.utils import NestedKey
+from torchrl.data import Unbounded
+from torchrl.envs import TensorDictPrimer
+
+GAIN_NAMES = ("p_r", "i_r", "d_r", "p_x", "i_x", "d_x")
+WEIGHT_NAMES = ("rho_r1", "rho_r2", "rho_x1", "rho_x2")
+STATE_DIM = 5  # int_dpsi, int_dx, prev_dpsi, prev_dx, has_prev
+INT_DPSI, INT_DX, PREV_DPSI, PREV_DX, HAS_PREV = range(STATE_DIM)
+
+
+@dataclass
+class PIDConfig:
+    """Gains and weights of the PID supervisor (eq. 17).
+
+    Errors: ``dpsi`` in rad (the target's bearing), ``dx`` in m (``x_o - x_c``); outputs are fin
+    frequencies (dimensionless, in [-1, 1] after clipping). Defaults: the grid-search winner of
+    ``python -m buv.control.tune`` on the default plant (see docs/model.md, "PID supervisor tuning").
+
+    Gains, weights and integral limits must be finite (the limits may be ``inf`` = no clamp) and
+    non-negative: the sign convention is fixed by the controller (positive gains steer towards the
+    target), so a negative gain is positive feedback and always a configuration error.
+    """
+
+    p_r: float = 4.0  # P_r [1/rad]: yaw proportional gain on dpsi
+    i_r: float = 0.0  # I_r [1/(rad s)]: yaw integral gain on int dpsi dt
+    d_r: float = 4.0  # D_r [s/rad]: yaw derivative gain on d(dpsi)/dt
+    p_x: float = 15.0  # P_x [1/m]: surge proportional gain on dx
+    i_x: float = 0.0  # I_x [1/(m s)]: surge integral gain on int dx dt
+    d_x: float = 20.0  # D_x [s/m]: surge derivative gain on d(dx)/dt
+    rho_r1: float = 1.0  # rho_r1 [-]: weight of the yaw component in the left fin f1
+    rho_r2: float = 1.0  # rho_r2 [-]: weight of the yaw component in the right fin f2
+    rho_x1: float = 1.0  # rho_x1 [-]: weight of the surge component in the left fin f1
+    rho_x2: float = 1.0  # rho_x2 [-]: weight of the surge component in the right fin f2
+    int_limit_r: float = 1.0  # [rad s]: anti-windup clamp, |int dpsi dt| <= int_limit_r
+    int_limit_x: float = 0.5  # [m s]: anti-windup clamp, |int dx dt| <= int_limit_x
+
+    def validate(self) -> None:
+        for name in GAIN_NAMES + WEIGHT_NAMES:
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise ValueError(
+                    f"pid.{name}={v!r} is not allowed: pid.{name} must be a finite number >= 0 "
+                    "(the controller fixes the sign convention; a negative value is positive "
+                    "feedback)")
+        for name in ("int_limit_r", "int_limit_x"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and not math.isnan(v) and v > 0):
+                raise ValueError(f"pid.{name}={v!r} is not allowed: pid.{name} must be a number "
+                                 "> 0 (inf disables the anti-windup clamp)")
+
+    def gains(self) -> list[float]:
+        """[P_r, I_r, D_r, P_x, I_x, D_x]."""
+        return [float(getattr(self, n)) for n in GAIN_NAMES]
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def _wrap(a: torch.Tensor) -> torch.Tensor:
+    return torch.remainder(a + math.pi, 2 * math.pi) - math.pi
+
+
+class PIDSupervisor(TensorDictModuleBase):
+    """Batched PID of eq. 17 as a TensorDict module.
+
+    Reads ``target_key`` [N, 3] (x_o, y_o [m], bearing [rad]) and ``state_key`` [N, 5] (zeros if
+    absent), writes the clipped fin frequencies [N, 2] to ``out_key`` and the updated state to
+    ``("next", state_key)``. With ``out_key="action"`` it is a complete policy for
+    ``BUVTrackingEnv``.
+
+    Args:
+        config: gains and weights (validated).
+        control_dt: the control period [s] (``sim.control_dt``): integration and differencing step.
+        workspace_center: P_c = (x_c, y_c) [m] in the body frame; only x_c enters eq. 17.
+        target_key, state_key, out_key: tensordict keys.
+        gains: optional tensor overriding the config's gains, [6] or [N, 6] in the order
+            (P_r, I_r, D_r, P_x, I_x, D_x) -- one gain set per vehicle, for vectorised tuning.
+    """
+
+    def __init__(self, config: PIDConfig | None = None, control_dt: float = 0.25,
+                 workspace_center: Sequence[float] = (0.4, 0.0), *,
+                 target_key: NestedKey = "target_body", state_key: NestedKey = "pid_state",
+                 out_key: NestedKey = "pid_action", gains: torch.Tensor | None = None):
+        super().__init__()
+        config = PIDConfig() if config is None else config
+        config.validate()
+        if not (math.isfinite(control_dt) and control_dt > 0):
+            raise ValueError(f"control_dt={control_dt!r} is not allowed: control_dt must be a "
+                             "finite number > 0 [s]")
+        if len(workspace_center) != 2:
+            raise ValueError(f"workspace_center={workspace_center!r} is not allowed: "
+                             "workspace_center must be (x_c, y_c) in m")
+        self.config = config
+        self.control_dt = float(control_dt)
+        self.x_c = float(workspace_center[0])
+        self.target_key, self.state_key, self.out_key = target_key, state_key, out_key
+        self.in_keys = [target_key, state_key]
+        state_next = ("next", *state_key) if isinstance(state_key, tuple) else ("next", state_key)
+        self.out_keys = [out_key, state_next]
+        if gains is None:
+            g = torch.tensor(config.gains(), dtype=torch.float32)
+        else:
+            g = torch.as_tensor(gains, dtype=torch.float32)
+            if g.shape[-1:] != (6,) or g.ndim > 2:
+                raise ValueError(f"gains has shape {tuple(g.shape)}; expected (6,) or (N, 6): "
+                                 "(P_r, I_r, D_r, P_x, I_x, D_x)")
+            if not (torch.isfinite(g).all() and (g >= 0).all()):
+                raise ValueError("gains must be finite and >= 0")
+        self.register_buffer("gains", g)
+        self.register_buffer("weights", torch.tensor(
+            [getattr(config, n) for n in WEIGHT_NAMES], dtype=torch.float32))
+        self.register_buffer("int_limits", torch.tensor(
+            [config.int_limit_r, config.int_limit_x], dtype=torch.float32))
+
+    # --- the control law ----------------------------------------------------------------------
+    def control(self, target_body: torch.Tensor, state: torch.Tensor
+                ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Eq. 17 on tensors: returns (action [..., 2] in [-1, 1], new state [..., 5])."""
+        dt = self.control_dt
+        g = self.gains
+        p_r, i_r, d_r, p_x, i_x, d_x = g.unbind(-1)
+        rho_r1, rho_r2, rho_x1, rho_x2 = self.weights.unbind(-1)
+        dpsi = target_body[..., 2]
+        dx = target_body[..., 0] - self.x_c
+        lim_r, lim_x = self.int_limits.unbind(-1)
+        int_r = (state[..., INT_DPSI] + dpsi * dt).clamp(-lim_r, lim_r)
+        int_x = (state[..., INT_DX] + dx * dt).clamp(-lim_x, lim_x)
+        has_prev = state[..., HAS_PREV] > 0.5
+        zero = torch.zeros_like(dpsi)
+        der_r = torch.where(has_prev, _wrap(dpsi - state[..., PREV_DPSI]) / dt, zero)
+        der_x = torch.where(has_prev, (dx - state[..., PREV_DX]) / dt, zero)
+        f_r1 = p_r * dpsi + i_r * int_r + d_r * der_r
+        f_r2 = -f_r1
+        f_x1 = p_x * dx + i_x * int_x + d_x * der_x
+        f_x2 = f_x1
+        f1 = rho_r1 * f_r1 + rho_x1 * f_x1
+        f2 = rho_r2 * f_r2 + rho_x2 * f_x2
+        action = torch.stack((f1, f2), -1).clamp(-1.0, 1.0)
+        new_state = torch.stack((int_r, int_x, dpsi, dx, torch.ones_like(dpsi)), -1)
+        return action, new_state
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        tb = tensordict.get(self.target_key)
+        state = tensordict.get(self.state_key, None)
+        if state is None:
+            state = torch.zeros(*tb.shape[:-1], STATE_DIM, dtype=tb.dtype, device=tb.device)
+        action, new_state = self.control(tb, state)
+        tensordict.set(self.out_key, action)
+        tensordict.set(self.out_keys[1], new_state)
+        return tensordict
+
+    # --- environment side ------------------------------------------------------------------------
+    def make_primer(self) -> TensorDictPrimer:
+        """A ``TensorDictPrimer`` declaring ``state_key`` [5] (expanded to the env's batch),
+        zeroed at every reset, partial resets included (the unreset vehicles keep theirs)."""
+        return TensorDictPrimer({self.state_key: Unbounded(shape=(STATE_DIM,))},
+                                default_value=0.0, expand_specs=True)
+
+
+__all__ = ["GAIN_NAMES", "PIDConfig", "PIDSupervisor", "STATE_DIM", "WEIGHT_NAMES"]

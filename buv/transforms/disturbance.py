@@ -1,0 +1,185 @@
+"""Disturbances injected at random moments (section VI, VII-C): on the observed target position,
+on the executed fin frequencies, and as pushes on the body (the paper's wooden sticks).
+
+Each is a transform with its own event clock and generator (``seed``), usable in training (robust
+training) and in evaluation. Each writes an ``*_active`` flag so plots can mark the events (the
+red circles of Figs. 8-9).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.data import Bounded, Composite
+from torchrl.envs import Transform
+
+from buv.sim.params import _require
+from buv.transforms._common import EventClock, reset_mask
+
+
+def _validate_event(prefix: str, prob: float, duration: int) -> None:
+    _require(0 <= prob <= 1, f"{prefix}.prob", prob, "a probability in [0, 1]")
+    _require(isinstance(duration, int) and duration >= 1, f"{prefix}.duration", duration,
+             "an int >= 1 [control steps]")
+
+
+@dataclass
+class StateDisturbanceConfig:
+    """Gaussian noise on the observed target position (Table III: 50 mm std)."""
+
+    enabled: bool = False
+    prob: float = 0.05  # chance per control step that an event starts
+    duration: int = 4  # [control steps] length of an event; fresh noise every step of it
+    std_mm: float = 50.0  # [mm] std of the noise on x_o and y_o (the paper's 50 mm)
+
+    def validate(self) -> None:
+        _validate_event("disturbance.state", self.prob, self.duration)
+        _require(self.std_mm >= 0, "disturbance.state.std_mm", self.std_mm, ">= 0 [mm]")
+
+
+@dataclass
+class ControlDisturbanceConfig:
+    """Gaussian noise on the executed fin frequencies. The paper prints "0.5" with unclear units;
+    we read it as 0.5 in the action's own units (frequencies in [-1, 1])."""
+
+    enabled: bool = False
+    prob: float = 0.05  # chance per control step that an event starts
+    duration: int = 4  # [control steps]
+    std: float = 0.5  # std of the noise added to each fin frequency (then clipped to [-1, 1])
+
+    def validate(self) -> None:
+        _validate_event("disturbance.control", self.prob, self.duration)
+        _require(self.std >= 0, "disturbance.control.std", self.std, ">= 0")
+
+
+@dataclass
+class PushConfig:
+    """Random external force and moment impulses on the body, held for ``duration`` steps."""
+
+    enabled: bool = False
+    prob: float = 0.02  # chance per control step that a push starts
+    duration: int = 2  # [control steps] a push lasts duration * control_dt seconds
+    force: float = 1.0  # [N] force magnitude, in a uniformly random body-frame direction
+    moment: float = 0.1  # [N m] yaw moment, uniform in [-moment, moment]
+
+    def validate(self) -> None:
+        _validate_event("disturbance.push", self.prob, self.duration)
+        _require(self.force >= 0, "disturbance.push.force", self.force, ">= 0 [N]")
+        _require(self.moment >= 0, "disturbance.push.moment", self.moment, ">= 0 [N m]")
+
+
+@dataclass
+class DisturbanceConfig:
+    state: StateDisturbanceConfig = field(default_factory=StateDisturbanceConfig)
+    control: ControlDisturbanceConfig = field(default_factory=ControlDisturbanceConfig)
+    push: PushConfig = field(default_factory=PushConfig)
+
+    def validate(self) -> None:
+        self.state.validate()
+        self.control.validate()
+        self.push.validate()
+
+
+def _flag_spec(spec: Composite, key: str) -> None:
+    spec[key] = Bounded(0, 1, shape=(*spec.shape, 1), dtype=torch.bool, device=spec.device)
+
+
+class _EventTransform(Transform):
+    flag_key: str
+
+    def __init__(self, prob: float, duration: int, seed: int | None, **kwargs):
+        super().__init__(**kwargs)
+        self.clock = EventClock(prob, duration, seed)
+
+    def _flag(self, td: TensorDictBase) -> torch.Tensor:
+        active = self.clock.active
+        if active is None:
+            return torch.zeros(*td.batch_size, 1, dtype=torch.bool, device=td.device)
+        return active.reshape(*td.batch_size, 1)
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        self.clock.reset(reset_mask(tensordict, tensordict_reset.batch_size, tensordict_reset.device))
+        tensordict_reset.set(self.flag_key, self._flag(tensordict_reset))
+        return tensordict_reset
+
+    def transform_observation_spec(self, observation_spec: Composite) -> Composite:
+        _flag_spec(observation_spec, self.flag_key)
+        return observation_spec
+
+
+class StateDisturbance(_EventTransform):
+    """Adds N(0, std) to the observed ``target_body`` x_o, y_o (and recomputes its bearing) while
+    an event is active. Place it after ``TrackingReward`` and before ``TrackingState``/the PID."""
+
+    flag_key = "state_disturbance_active"
+
+    def __init__(self, cfg: StateDisturbanceConfig, seed: int | None = None):
+        cfg.validate()
+        super().__init__(cfg.prob, cfg.duration, seed, in_keys=["target_body"], out_keys=["target_body"])
+        self.std = cfg.std_mm / 1000.0
+
+    def _call(self, td: TensorDictBase) -> TensorDictBase:
+        tb = td.get("target_body")
+        n = tb.shape[0]
+        active = self.clock.tick(n, tb.device)
+        xy = tb[..., :2] + active[:, None] * self.std * self.clock.randn(n, 2, device=tb.device)
+        td.set("target_body", torch.cat((xy, torch.atan2(xy[..., 1:2], xy[..., 0:1])), -1))
+        td.set(self.flag_key, active[:, None])
+        return td
+
+
+class ControlDisturbance(_EventTransform):
+    """Adds N(0, std) to the executed fin frequencies while an event is active (an inverse, i.e.
+    action, transform). Put it before ``GompertzShaping`` in a Compose so it acts after the
+    shaping, on what the fins receive."""
+
+    flag_key = "control_disturbance_active"
+
+    def __init__(self, cfg: ControlDisturbanceConfig, seed: int | None = None, action_key: str = "action"):
+        cfg.validate()
+        super().__init__(cfg.prob, cfg.duration, seed, in_keys_inv=[action_key], out_keys_inv=[action_key])
+        self.std = cfg.std
+
+    def _inv_apply_transform(self, action: torch.Tensor) -> torch.Tensor:
+        n = action.shape[0]
+        active = self.clock.tick(n, action.device)
+        noise = self.clock.randn(n, action.shape[-1], device=action.device)
+        return (action + active[:, None] * self.std * noise).clamp(-1.0, 1.0)
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        next_tensordict.set(self.flag_key, self._flag(next_tensordict))
+        return next_tensordict
+
+
+class RandomPush(_EventTransform):
+    """Writes ``external_wrench`` [N, 3] (body-frame X, Y [N], N [N m]) into the step's input; the
+    env applies it over the control period. A push keeps its direction for its duration."""
+
+    flag_key = "push_active"
+
+    def __init__(self, cfg: PushConfig, seed: int | None = None):
+        cfg.validate()
+        super().__init__(cfg.prob, cfg.duration, seed, in_keys_inv=[], out_keys_inv=[])
+        self.cfg = cfg
+        self.wrench: torch.Tensor | None = None
+
+    def _inv_call(self, tensordict: TensorDictBase) -> TensorDictBase:
+        n, dev = tensordict.batch_size[0], tensordict.device
+        was_active = self.clock.active
+        active = self.clock.tick(n, dev)
+        if self.wrench is None or self.wrench.shape[0] != n:
+            self.wrench = torch.zeros(n, 3, device=dev)
+        angle = 2 * math.pi * self.clock.rand(n, device=dev)
+        fresh = torch.stack((self.cfg.force * torch.cos(angle), self.cfg.force * torch.sin(angle),
+                             self.cfg.moment * (2 * self.clock.rand(n, device=dev) - 1)), -1)
+        new = active & (~was_active if was_active is not None else torch.ones_like(active))
+        self.wrench = torch.where(new[:, None], fresh, self.wrench)
+        tensordict.set("external_wrench", self.wrench * active[:, None])
+        return tensordict
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        next_tensordict.set(self.flag_key, self._flag(next_tensordict))
+        return next_tensordict

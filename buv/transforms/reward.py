@@ -1,0 +1,82 @@
+"""``TrackingReward``: the single-step reward of eq. 7 plus a terminal penalty for a lost target."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.data import Composite, Unbounded
+from torchrl.envs import Transform
+
+from buv.sim.params import _require
+
+COMPONENTS = ("reward_bonus", "reward_heading", "reward_position", "reward_energy", "reward_lost")
+
+
+@dataclass
+class RewardConfig:
+    """Weights of eq. 7: r = r0 D - rho1 |dpsi| - rho2 ||dP|| - v^T rho3 v (+ lost penalty)."""
+
+    r0: float = 1.0  # r_0: bonus while the target is within tolerance (eq. 7)
+    rho1: float = 0.5  # rho_1 [1/rad]: weight of the heading error |dpsi|
+    rho2: float = 2.0  # rho_2 [1/m]: weight of the position error ||dP||
+    rho3: list[float] = field(default_factory=lambda: [1.0, 1.0])  # rho_3 = diag(u, r) [SI]: energy regulariser on v = [u, r_z]
+    lost_penalty: float = -20.0  # added once when the target is lost (termination); ~ -1/(1 - gamma) for gamma 0.95
+
+    def validate(self) -> None:
+        for name in ("rho1", "rho2"):
+            _require(getattr(self, name) >= 0, f"reward.{name}", getattr(self, name), ">= 0")
+        _require(len(self.rho3) == 2 and all(w >= 0 for w in self.rho3), "reward.rho3", self.rho3,
+                 "two weights >= 0 for u^2 and r^2")
+        _require(self.lost_penalty <= 0, "reward.lost_penalty", self.lost_penalty, "<= 0")
+
+
+class TrackingReward(Transform):
+    """Computes ``reward`` (eq. 7) from the true state in the next tensordict, and writes each term
+    as an observation key (``reward_bonus`` ... ``reward_lost``) for logging. It reads the env's
+    raw keys, so place it before any state disturbance: the reward judges the real state."""
+
+    def __init__(self, workspace_center: tuple[float, float], cfg: RewardConfig | None = None):
+        cfg = RewardConfig() if cfg is None else cfg
+        cfg.validate()
+        super().__init__(in_keys=["target_body", "vehicle_velocity", "in_tolerance", "terminated"],
+                         out_keys=["reward"])
+        self.cfg = cfg
+        self.register_buffer("p_c", torch.tensor(workspace_center, dtype=torch.float32))
+        self.register_buffer("rho3", torch.tensor(cfg.rho3, dtype=torch.float32))
+
+    def terms(self, td: TensorDictBase) -> dict[str, torch.Tensor]:
+        tb, vel = td.get("target_body"), td.get("vehicle_velocity")
+        c = self.cfg
+        v = torch.stack((vel[..., 0], vel[..., 2]), -1)
+        return {
+            "reward_bonus": c.r0 * td.get("in_tolerance").to(tb.dtype),
+            "reward_heading": -c.rho1 * tb[..., 2:3].abs(),
+            "reward_position": -c.rho2 * (tb[..., :2] - self.p_c).norm(dim=-1, keepdim=True),
+            "reward_energy": -(v * v * self.rho3).sum(-1, keepdim=True),
+            "reward_lost": c.lost_penalty * td.get("terminated").to(tb.dtype),
+        }
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        terms = self.terms(next_tensordict)
+        next_tensordict.update(terms)
+        next_tensordict.set("reward", sum(terms.values()))
+        return next_tensordict
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        ref = tensordict_reset.get("in_tolerance")
+        for k in COMPONENTS:
+            tensordict_reset.set(k, torch.zeros(ref.shape, dtype=torch.float32, device=ref.device))
+        return tensordict_reset
+
+    def transform_observation_spec(self, observation_spec: Composite) -> Composite:
+        for k in COMPONENTS:
+            observation_spec[k] = Unbounded(shape=(*observation_spec.shape, 1), dtype=torch.float32,
+                                            device=observation_spec.device)
+        return observation_spec
+
+    def transform_reward_spec(self, reward_spec: Composite) -> Composite:
+        reward_spec["reward"] = Unbounded(shape=(*reward_spec.shape, 1), dtype=torch.float32,
+                                          device=reward_spec.device)
+        return reward_spec

@@ -1,0 +1,58 @@
+"""``TrackingState``: the MDP observation of eq. 5/6, scaled for the networks."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.data import Composite, Unbounded
+from torchrl.envs import Transform
+
+from buv.sim.params import _require
+
+
+@dataclass
+class ObservationConfig:
+    """Scales that bring each state component of eq. 5 to order one (no raw mm into an MLP)."""
+
+    scale: list[float] = field(default_factory=lambda: [0.4, 0.3, 0.8, 0.15, 0.4])  # dx [m], dy [m], dpsi [rad], u [m/s], r [rad/s]
+
+    def validate(self) -> None:
+        _require(len(self.scale) == 5 and all(s > 0 for s in self.scale), "observation.scale",
+                 self.scale, "five positive numbers for dx, dy, dpsi, u, r")
+
+
+class TrackingState(Transform):
+    """Writes ``observation`` = [D, dx/s1, dy/s2, dpsi/s3, u/s4, r/s5] (eq. 5) from the raw keys.
+
+    dx, dy are the target's body-frame position minus P_c; dpsi is its bearing minus psi_c = 0;
+    D is 1 while ||(dx, dy)|| < tolerance (eq. 2). D is computed from the ``target_body`` this
+    transform sees, so a state disturbance placed before it corrupts D consistently.
+    """
+
+    def __init__(self, workspace_center: tuple[float, float], tolerance: float,
+                 cfg: ObservationConfig | None = None, out_key: str = "observation"):
+        cfg = ObservationConfig() if cfg is None else cfg
+        cfg.validate()
+        super().__init__(in_keys=["target_body", "vehicle_velocity"], out_keys=[out_key])
+        self.register_buffer("p_c", torch.tensor(workspace_center, dtype=torch.float32))
+        self.register_buffer("inv_scale", 1.0 / torch.tensor(cfg.scale, dtype=torch.float32))
+        self.tolerance = float(tolerance)
+        self.out_key = out_key
+
+    def _call(self, td: TensorDictBase) -> TensorDictBase:
+        tb, vel = td.get("target_body"), td.get("vehicle_velocity")
+        dp = tb[..., :2] - self.p_c
+        d_flag = (dp.norm(dim=-1, keepdim=True) < self.tolerance).to(tb.dtype)
+        raw = torch.cat((dp, tb[..., 2:3], vel[..., 0:1], vel[..., 2:3]), -1)
+        td.set(self.out_key, torch.cat((d_flag, raw * self.inv_scale), -1))
+        return td
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        return self._call(tensordict_reset)
+
+    def transform_observation_spec(self, observation_spec: Composite) -> Composite:
+        observation_spec[self.out_key] = Unbounded(
+            shape=(*observation_spec.shape, 6), dtype=torch.float32, device=observation_spec.device)
+        return observation_spec
