@@ -47,49 +47,56 @@ def coefficients(p: VehicleParams, n: int, device=None, dtype=torch.float32) -> 
     return col[:, None].expand(len(COEF), n).contiguous()
 
 
-def fin_thrust(f: torch.Tensor, k_f: torch.Tensor, k_a: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
-    """Thrust of one fin [N]: ``T = K_f f |f| - K_a |f| u``, sign-preserving and saturating with |f| <= 1."""
+def fin_thrust(f: torch.Tensor, k_f: torch.Tensor, k_a: torch.Tensor | None,
+               u: torch.Tensor) -> torch.Tensor:
+    """Thrust of one fin [N]: ``T = K_f f |f| - K_a |f| u``, sign-preserving and saturating with
+    |f| <= 1. ``k_a=None`` skips the inflow loss (the default plant has K_a = 0)."""
     af = f.abs()
-    return k_f * f * af - k_a * af * u
+    thrust = k_f * f * af
+    return thrust if k_a is None else thrust - k_a * af * u
 
 
-def derivative(s: torch.Tensor, cmd: torch.Tensor, wrench: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
-    """Time derivative of the state ``s`` [8, N] under fin commands ``cmd`` [2, N] and an
-    external body-frame wrench ``wrench`` [3, N] (force X, Y in N, moment N in N m)."""
-    psi, u, v, r, f1, f2 = s[PSI], s[U], s[V], s[R], s[F1], s[F2]
-    t1 = fin_thrust(f1, c[C["kf1"]], c[C["ka"]], u)
-    t2 = fin_thrust(f2, c[C["kf2"]], c[C["ka"]], u)
-    m11, m22 = c[C["m11"]], c[C["m22"]]
+def derivative(s: torch.Tensor, cmd: tuple[torch.Tensor, torch.Tensor],
+               wrench: tuple[torch.Tensor, torch.Tensor, torch.Tensor],
+               c: tuple[torch.Tensor, ...], inflow_loss: bool = True) -> torch.Tensor:
+    """Time derivative of the state ``s`` [8, N] under fin commands ``cmd`` (2 rows [N]) and an
+    external body-frame wrench (3 rows [N]: force X, Y in N, moment N in N m). ``c`` is the
+    coefficient tensor unbound into rows (``COEF`` order), so no indexing happens per call."""
+    (m11, m22, inv_m11, inv_m22, inv_m33, du, duu, dv, dvv, dr, drr,
+     kf1, kf2, ka, d, inv_lag) = c
+    _, _, psi, u, v, r, f1, f2 = s.unbind(0)
+    t1 = fin_thrust(f1, kf1, ka if inflow_loss else None, u)
+    t2 = fin_thrust(f2, kf2, ka if inflow_loss else None, u)
     # tau + tau_ext - C(nu) nu - D(nu) nu, then M^-1 (M is diagonal).
-    fx = t1 + t2 + wrench[0] + m22 * v * r - (c[C["du"]] + c[C["duu"]] * u.abs()) * u
-    fy = wrench[1] - m11 * u * r - (c[C["dv"]] + c[C["dvv"]] * v.abs()) * v
-    mz = (c[C["d"]] * (t1 - t2) + wrench[2] - (m22 - m11) * u * v
-          - (c[C["dr"]] + c[C["drr"]] * r.abs()) * r)
+    fx = t1 + t2 + wrench[0] + m22 * v * r - (du + duu * u.abs()) * u
+    fy = wrench[1] - m11 * u * r - (dv + dvv * v.abs()) * v
+    mz = d * (t1 - t2) + wrench[2] - (m22 - m11) * u * v - (dr + drr * r.abs()) * r
     cos, sin = torch.cos(psi), torch.sin(psi)
-    inv_lag = c[C["inv_lag"]]
     return torch.stack((
         u * cos - v * sin,
         u * sin + v * cos,
         r,
-        fx * c[C["inv_m11"]],
-        fy * c[C["inv_m22"]],
-        mz * c[C["inv_m33"]],
+        fx * inv_m11,
+        fy * inv_m22,
+        mz * inv_m33,
         (cmd[0] - f1) * inv_lag,
         (cmd[1] - f2) * inv_lag,
     ))
 
 
-def rk4_step(s: torch.Tensor, cmd: torch.Tensor, wrench: torch.Tensor, c: torch.Tensor,
-             dt: float, substeps: int) -> torch.Tensor:
-    """Advance ``s`` by ``substeps`` classical RK4 steps of ``dt`` with the inputs held
-    (zero-order hold over one control period); the heading is wrapped to [-pi, pi)."""
+def rk4_step(s: torch.Tensor, cmd: torch.Tensor, wrench: torch.Tensor, coef: torch.Tensor,
+             dt: float, substeps: int, inflow_loss: bool = True) -> torch.Tensor:
+    """Advance ``s`` [8, N] by ``substeps`` classical RK4 steps of ``dt`` with the fin commands
+    ``cmd`` [2, N] and wrench [3, N] held (zero-order hold over one control period); the heading
+    is wrapped to [-pi, pi)."""
     half = 0.5 * dt
     sixth = dt / 6.0
+    c, u, w = coef.unbind(0), cmd.unbind(0), wrench.unbind(0)
     for _ in range(substeps):
-        k1 = derivative(s, cmd, wrench, c)
-        k2 = derivative(s + half * k1, cmd, wrench, c)
-        k3 = derivative(s + half * k2, cmd, wrench, c)
-        k4 = derivative(s + dt * k3, cmd, wrench, c)
+        k1 = derivative(s, u, w, c, inflow_loss)
+        k2 = derivative(s + half * k1, u, w, c, inflow_loss)
+        k3 = derivative(s + half * k2, u, w, c, inflow_loss)
+        k4 = derivative(s + dt * k3, u, w, c, inflow_loss)
         s = s + sixth * (k1 + 2.0 * (k2 + k3) + k4)
     psi = torch.remainder(s[PSI] + torch.pi, 2 * torch.pi) - torch.pi
     return torch.cat((s[:PSI], psi[None], s[PSI + 1:]))

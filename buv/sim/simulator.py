@@ -32,6 +32,8 @@ class BUVSimulator:
         self.coef = self.nominal.clone()
         self.target = TargetMotion(target, num_envs, self.device, dtype)
         self._zero_wrench = torch.zeros(3, num_envs, device=self.device, dtype=dtype)
+        # K_a is never randomised, so a zero K_a lets the step skip the inflow-loss terms.
+        self._inflow_loss = cfg.vehicle.k_a != 0.0
         self._step_fn = dynamics.rk4_step
         if cfg.compile:
             self._step_fn = torch.compile(dynamics.rk4_step, dynamic=False, fullgraph=True)
@@ -108,7 +110,7 @@ class BUVSimulator:
         external body-frame wrench [N, 3] (N, N, N m) held over the period."""
         w = self._zero_wrench if wrench is None else wrench.T.to(self.dtype)
         self.state = self._step_fn(self.state, fin_cmd.T.to(self.dtype), w, self.coef,
-                                   self.cfg.physics_dt, self.cfg.substeps)
+                                   self.cfg.physics_dt, self.cfg.substeps, self._inflow_loss)
         self.target.step(self.cfg.control_dt, generator)
 
 

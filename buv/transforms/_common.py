@@ -35,12 +35,12 @@ class EventClock:
         self.countdown = torch.where(mask, torch.zeros_like(self.countdown), self.countdown)
 
     def tick(self, n: int, device) -> torch.Tensor:
-        """Advance one step; returns the [N] bool mask of vehicles with an active event."""
+        """Advance one step; returns the [N] bool mask of vehicles with an active event.
+        ``self.started`` marks the vehicles whose event began at this step."""
         self._ensure(n, device)
-        start = torch.rand(n, generator=self.generator).to(device) < self.prob
-        self.countdown = torch.where(
-            self.countdown > 0, self.countdown - 1,
-            torch.where(start, torch.full_like(self.countdown, self.duration), self.countdown))
+        countdown = (self.countdown - 1).clamp_min(0)
+        self.started = (countdown == 0) & (torch.rand(n, generator=self.generator).to(device) < self.prob)
+        self.countdown = torch.where(self.started, torch.full_like(countdown, self.duration), countdown)
         return self.countdown > 0
 
     @property

@@ -168,15 +168,13 @@ class RandomPush(_EventTransform):
 
     def _inv_call(self, tensordict: TensorDictBase) -> TensorDictBase:
         n, dev = tensordict.batch_size[0], tensordict.device
-        was_active = self.clock.active
         active = self.clock.tick(n, dev)
         if self.wrench is None or self.wrench.shape[0] != n:
             self.wrench = torch.zeros(n, 3, device=dev)
         angle = 2 * math.pi * self.clock.rand(n, device=dev)
         fresh = torch.stack((self.cfg.force * torch.cos(angle), self.cfg.force * torch.sin(angle),
                              self.cfg.moment * (2 * self.clock.rand(n, device=dev) - 1)), -1)
-        new = active & (~was_active if was_active is not None else torch.ones_like(active))
-        self.wrench = torch.where(new[:, None], fresh, self.wrench)
+        self.wrench = torch.where(self.clock.started[:, None], fresh, self.wrench)
         tensordict.set("external_wrench", self.wrench * active[:, None])
         return tensordict
 

@@ -1,0 +1,100 @@
+"""Benchmarks that print figures; performance goals are checked here, never by timed tests.
+
+``python -m buv.bench env``: vehicle-steps per second through TorchRL (``env.rollout`` with the MDP
+transforms and random actions) for several batch sizes, against the gymnasium single-vehicle loop
+measured in the same run. ``--compile`` adds rows with the physics step under ``torch.compile``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import torch
+
+
+def _torchrl_rate(n: int, steps: int, compile_sim: bool) -> tuple[float, float]:
+    import buv
+
+    env = buv.make_env(n, seed=0, sim={"compile": compile_sim})
+    t0 = time.perf_counter()
+    env.rollout(3, break_when_any_done=False)  # warm-up (and compilation, if any)
+    warm = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    env.rollout(steps, break_when_any_done=False)
+    return n * steps / (time.perf_counter() - t0), warm
+
+
+def _gym_rate(steps: int) -> float:
+    import gymnasium as gym
+
+    import buv  # noqa: F401  (registers buv/Tracking-v0)
+
+    env = gym.make("buv/Tracking-v0")
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    for _ in range(5):
+        env.step(env.action_space.sample())
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        _, _, term, trunc, _ = env.step(env.action_space.sample())
+        if term or trunc:
+            env.reset()
+    return steps / (time.perf_counter() - t0)
+
+
+def bench_env(sizes: list[int], budget: int, compile_sizes: list[int]) -> list[dict]:
+    """Measure every row in this one process; ratios are against the gymnasium loop of this run."""
+    gym_steps = max(100, budget // 4096)
+    rows = [{"backend": "gymnasium loop", "N": 1, "steps": gym_steps, "rate": _gym_rate(gym_steps),
+             "warm": 0.0}]
+    for n in sizes:
+        steps = max(50, min(2000, budget // n))
+        rate, warm = _torchrl_rate(n, steps, False)
+        rows.append({"backend": "torchrl eager", "N": n, "steps": steps, "rate": rate, "warm": warm})
+    for n in compile_sizes:
+        steps = max(50, min(2000, budget // n))
+        rate, warm = _torchrl_rate(n, steps, True)
+        rows.append({"backend": "torchrl compiled", "N": n, "steps": steps, "rate": rate, "warm": warm})
+    return rows
+
+
+def format_rows(rows: list[dict]) -> str:
+    base = rows[0]["rate"]
+    lines = ["| backend | N | steps | vehicle-steps/s | x gym loop | warm-up s |",
+             "|---|---:|---:|---:|---:|---:|"]
+    for r in rows:
+        lines.append(f"| {r['backend']} | {r['N']} | {r['steps']} | {r['rate']:,.0f} | "
+                     f"{r['rate'] / base:,.1f} | {r['warm']:.1f} |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m buv.bench", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="what", required=True)
+    p = sub.add_parser("env", help="env throughput: TorchRL batched vs the gymnasium loop")
+    p.add_argument("--sizes", type=int, nargs="+", default=[1, 64, 1024, 4096],
+                   help="numbers of vehicles N to measure (eager)")
+    p.add_argument("--compile", type=int, nargs="*", default=[4096], metavar="N",
+                   help="N to measure with torch.compile'd physics (default 4096; none: --compile)")
+    p.add_argument("--budget", type=int, default=1_000_000,
+                   help="vehicle-steps per row (steps = budget / N, clamped to [50, 2000])")
+    p.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
+    args = parser.parse_args(argv)
+    for name, vals in (("--sizes", args.sizes), ("--compile", args.compile)):
+        bad = [v for v in vals if v < 1]
+        if bad:
+            parser.error(f"{name} values must be >= 1, got {bad}")
+    if args.budget < 1:
+        parser.error(f"--budget must be >= 1, got {args.budget}")
+    torch.set_num_threads(args.threads)
+    print(f"torch {torch.__version__}, {torch.get_num_threads()} thread(s), "
+          f"budget {args.budget:,} vehicle-steps per row", flush=True)
+    rows = bench_env(args.sizes, args.budget, args.compile)
+    print(format_rows(rows))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

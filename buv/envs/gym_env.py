@@ -1,0 +1,57 @@
+"""``buv/Tracking-v0``: one vehicle as a gymnasium env, through the same simulator and transforms.
+
+Any gymnasium client can train on it; it is also the single-vehicle baseline of ``buv.bench``.
+Observation: the scaled MDP state of eq. 5 (6 floats); action: the two fin frequencies in [-1, 1];
+reward: eq. 7 (``TrackingReward``). ``info`` carries the raw physical quantities.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+from tensordict import TensorDict
+
+from buv.envs.factory import make_env
+
+INFO_KEYS = ("vehicle_pose", "vehicle_velocity", "target_body", "fin_command", "in_view",
+             "in_tolerance", "reached", "steps_to_reach")
+
+
+class BUVTrackingGymEnv(gym.Env):
+    """Single-vehicle gymnasium view of ``buv.make_env(1, **overrides)``."""
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, render_mode: str | None = None, **overrides):
+        super().__init__()
+        self._env = make_env(1, **overrides)
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(6,), dtype=np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        self.render_mode = render_mode
+        self._td: TensorDict | None = None
+
+    def _info(self, td) -> dict[str, Any]:
+        return {k: td.get(k)[0].numpy() for k in INFO_KEYS}
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        if seed is not None:
+            self._env.set_seed(int(seed))
+        elif self._td is None:
+            self._env.set_seed(int(self.np_random.integers(2**31)))
+        self._td = self._env.reset()
+        return self._td.get("observation")[0].numpy().copy(), self._info(self._td)
+
+    def step(self, action):
+        if self._td is None:
+            raise RuntimeError("call reset() before step()")
+        a = torch.as_tensor(np.asarray(action, dtype=np.float32)).reshape(1, 2)
+        td = self._env.step(self._td.set("action", a))
+        nxt = td.get("next")
+        self._td = nxt.exclude("reward", "done", "terminated", "truncated")
+        obs = nxt.get("observation")[0].numpy().copy()
+        return (obs, float(nxt.get("reward")[0, 0]), bool(nxt.get("terminated")[0, 0]),
+                bool(nxt.get("truncated")[0, 0]), self._info(nxt))

@@ -1,0 +1,167 @@
+"""The batched TorchRL env: specs, resets, seeding, termination, bad input."""
+
+import math
+
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.envs.utils import check_env_specs
+
+import buv
+from buv.envs import BUVTrackingEnv, StartConfig, TaskConfig
+from buv.sim import SimConfig, VehicleParams
+
+FIXED = TaskConfig(start=StartConfig(mode="fixed"))
+
+
+def test_check_env_specs_raw_env():
+    check_env_specs(BUVTrackingEnv(num_envs=3, seed=0))
+
+
+def test_check_env_specs_with_every_transform_composed():
+    env = buv.make_env(5, seed=0, shaping={"gompertz": True}, disturbance={
+        "state": {"enabled": True, "prob": 0.5},
+        "control": {"enabled": True, "prob": 0.5},
+        "push": {"enabled": True, "prob": 0.5},
+    })
+    check_env_specs(env)
+    names = [type(t).__name__ for t in env.transform]
+    for expected in ("TrackingReward", "TrackingMetrics", "StateDisturbance", "TrackingState",
+                     "RandomPush", "ControlDisturbance", "GompertzShaping", "RewardSum"):
+        assert expected in names
+
+
+def test_paper_starts_put_the_target_where_the_paper_says():
+    env = BUVTrackingEnv(task=FIXED, num_envs=4, seed=0)
+    td = env.reset()
+    mm = td["target_body"][:, :2] * 1000
+    torch.testing.assert_close(mm, torch.tensor([[300., 200.], [300., -200.], [800., 200.], [800., -200.]]),
+                               atol=1e-3, rtol=0)
+    assert td["in_view"].all()
+    assert not td["in_tolerance"].any()
+
+
+def test_random_starts_always_see_the_target():
+    env = BUVTrackingEnv(num_envs=2048, seed=3)
+    assert env.reset()["in_view"].all()
+
+
+def test_partial_reset_leaves_other_vehicles_untouched():
+    env = buv.make_env(6, seed=0)
+    td = env.reset()
+    for _ in range(10):
+        td = env.step(td.set("action", torch.full((6, 2), 0.8)))
+        td = td["next"]
+    before = td.clone()
+    mask = torch.tensor([True, False, True, False, False, False])[:, None]
+    reset = env.reset(td.clone().set("_reset", mask))
+    keep = ~mask[:, 0]
+    for key in ("vehicle_pose", "vehicle_velocity", "fin_frequency", "step_count",
+                "steps_in_tolerance", "episode_reward", "observation"):
+        torch.testing.assert_close(reset[key][keep], before[key][keep], msg=key)
+    assert (reset["step_count"][mask[:, 0]] == 0).all()
+    assert (reset["vehicle_velocity"][mask[:, 0]] == 0).all()
+    assert (reset["episode_reward"][mask[:, 0]] == 0).all()
+    # the env-held state is masked too: the next step continues the un-reset vehicles
+    nxt = env.step(reset.set("action", torch.zeros(6, 2)))["next"]
+    assert (nxt["step_count"][keep] == before["step_count"][keep] + 1).all()
+    assert (nxt["step_count"][mask[:, 0]] == 1).all()
+
+
+def _rollout(seed):
+    env = buv.make_env(4, seed=seed, task={"target": {"kind": "random_walk"}}, disturbance={
+        "state": {"enabled": True, "prob": 0.3}, "control": {"enabled": True, "prob": 0.3},
+        "push": {"enabled": True, "prob": 0.3}})
+    torch.manual_seed(123)  # rand_action draws from the global generator
+    return env.rollout(60, break_when_any_done=False)
+
+
+def test_same_seed_gives_the_same_rollout():
+    a, b = _rollout(7), _rollout(7)
+    for key in ("observation", "vehicle_pose", "fin_command", "target_world"):
+        torch.testing.assert_close(a["next", key], b["next", key])
+    torch.testing.assert_close(a["next", "reward"], b["next", "reward"])
+    c = _rollout(8)
+    assert not torch.equal(a["next", "vehicle_pose"], c["next", "vehicle_pose"])
+
+
+def test_losing_the_target_terminates_after_lost_time():
+    task = TaskConfig(start=StartConfig(mode="fixed"), lost_time=1.0)
+    env = BUVTrackingEnv(task=task, num_envs=1, seed=0)
+    td = env.reset()
+    steps = 0
+    while True:  # spin in place: the target leaves the view and stays out for > 1 s
+        td = env.step(td.set("action", torch.tensor([[1.0, -1.0]])))["next"]
+        steps += 1
+        if td["done"].any():
+            break
+        assert steps < 200
+    assert td["terminated"].all() and not td["truncated"].any()
+    assert td["time_out_of_view"].item() > 1.0
+    assert not td["in_view"].any()
+
+
+def test_truncates_at_the_step_limit():
+    env = buv.make_env(2, seed=0, task={"max_steps": 7})
+    td = env.rollout(7, policy=lambda td: td.set("action", torch.zeros(2, 2)))
+    assert td.shape == (2, 7)
+    assert td["next", "truncated"][:, -1].all()
+    assert not td["next", "truncated"][:, :-1].any()
+
+
+def test_actions_outside_the_range_are_clipped():
+    env = BUVTrackingEnv(num_envs=2, seed=0)
+    td = env.reset()
+    nxt = env.step(td.set("action", torch.tensor([[3.0, -7.0], [0.5, -0.25]])))["next"]
+    torch.testing.assert_close(nxt["fin_command"], torch.tensor([[1.0, -1.0], [0.5, -0.25]]))
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf")])
+def test_nan_or_inf_action_is_a_clear_error(bad):
+    env = BUVTrackingEnv(num_envs=3, seed=0)
+    td = env.reset()
+    action = torch.zeros(3, 2)
+    action[1, 0] = bad
+    with pytest.raises(ValueError, match=r"NaN or inf for vehicles \[1\]"):
+        env.step(td.set("action", action))
+
+
+def test_wrong_action_shape_is_a_clear_error():
+    env = BUVTrackingEnv(num_envs=3, seed=0)
+    env.reset()
+    with pytest.raises(ValueError, match=r"expected \(3, 2\)"):
+        env._step(TensorDict({"action": torch.zeros(3, 3)}, [3]))
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    ({"sim": SimConfig(physics_dt=0.0)}, "sim.physics_dt"),
+    ({"sim": SimConfig(control_dt=-0.25)}, "sim.control_dt"),
+    ({"sim": SimConfig(vehicle=VehicleParams(mass=-8.0))}, "sim.vehicle.mass"),
+    ({"sim": SimConfig(vehicle=VehicleParams(mass=0.0))}, "sim.vehicle.mass"),
+    ({"task": TaskConfig(max_steps=0)}, "task.max_steps"),
+    ({"task": TaskConfig(max_steps=-5)}, "task.max_steps"),
+    ({"num_envs": 0}, "num_envs"),
+    ({"num_envs": -2}, "num_envs"),
+])
+def test_bad_config_is_a_value_error_naming_the_field(kwargs, field):
+    with pytest.raises(ValueError, match=field.replace(".", r"\.")) as err:
+        BUVTrackingEnv(**kwargs)
+    assert "must be" in str(err.value)
+
+
+def test_make_env_rejects_unknown_keys_and_bad_values():
+    with pytest.raises(ValueError, match="max_stepz"):
+        buv.make_env(1, task={"max_stepz": 3})
+    with pytest.raises(ValueError, match="task.max_steps"):
+        buv.make_env(1, **{"task.max_steps": 0})
+    with pytest.raises(ValueError, match="task.target.kind"):
+        buv.make_env(1, task__target__kind="spiral")
+
+
+def test_heading_wraps_and_speeds_stay_physical():
+    env = BUVTrackingEnv(num_envs=64, seed=0, task=TaskConfig(lost_time=1e6, max_steps=400))
+    torch.manual_seed(0)
+    td = env.rollout(400, break_when_any_done=False)
+    psi = td["next", "vehicle_pose"][..., 2]
+    assert psi.abs().max() <= math.pi + 1e-5
+    assert td["next", "vehicle_velocity"][..., 0].abs().max() < 0.2

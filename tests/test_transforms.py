@@ -1,0 +1,162 @@
+"""The MDP transforms: observation (eq. 5), reward (eq. 7), Gompertz shaping (eq. 21),
+disturbances and success metrics."""
+
+import math
+
+import pytest
+import torch
+from tensordict import TensorDict
+
+import buv
+from buv.transforms import (
+    ObservationConfig,
+    RewardConfig,
+    TrackingReward,
+    TrackingState,
+    gompertz,
+    round_half_away,
+)
+
+P_C = (0.4, 0.0)
+
+
+@pytest.mark.parametrize("f, expected", [
+    (0.1, 0.1), (0.5, 0.2), (0.9, 0.4), (1.0, 0.6), (-1.0, -0.6), (0.04, 0.0), (0.06, 0.1),
+    (-0.06, -0.1), (0.0, 0.0), (-0.5, -0.2), (0.05, 0.1), (-0.05, -0.1),
+])
+def test_gompertz_matches_the_paper_values(f, expected):
+    assert gompertz(torch.tensor([f])).item() == pytest.approx(expected, abs=1e-6)
+
+
+def test_gompertz_is_odd_monotone_and_quantised():
+    f = torch.linspace(-1, 1, 2001)
+    g = gompertz(f)
+    torch.testing.assert_close(g, -gompertz(-f))
+    assert (g[1:] >= g[:-1]).all()
+    assert torch.allclose(g * 10, (g * 10).round(), atol=1e-5)
+    assert g.abs().max() <= 0.6 + 1e-6
+
+
+def test_round_half_away_from_zero():
+    x = torch.tensor([0.5, 1.5, 2.5, -0.5, -2.5, 0.49, -0.51])
+    torch.testing.assert_close(round_half_away(x), torch.tensor([1., 2., 3., -1., -3., 0., -1.]))
+
+
+def test_gompertz_transform_shapes_the_executed_action_only():
+    env = buv.make_env(3, seed=0, shaping={"gompertz": True})
+    td = env.reset()
+    action = torch.tensor([[1.0, 0.5], [-0.9, 0.06], [0.04, -1.0]])
+    out = env.step(td.set("action", action.clone()))
+    torch.testing.assert_close(out["action"], action)  # the policy's raw action is kept
+    torch.testing.assert_close(out["next", "fin_command"],
+                               torch.tensor([[0.6, 0.2], [-0.4, 0.1], [0.0, -0.6]]))
+
+
+def _raw(tb, vel, in_tol=False, terminated=False):
+    return TensorDict({
+        "target_body": torch.tensor([tb], dtype=torch.float32),
+        "vehicle_velocity": torch.tensor([vel], dtype=torch.float32),
+        "in_tolerance": torch.tensor([[in_tol]]),
+        "terminated": torch.tensor([[terminated]]),
+    }, [1])
+
+
+def test_reward_hand_computed_far_from_the_goal():
+    # target at (0.7, 0.4) m: dP = (0.3, 0.4) -> 0.5 m; bearing atan2(0.4, 0.7); u = 0.1, r = 0.2
+    cfg = RewardConfig(rho1=0.5, rho2=2.0, rho3=[1.0, 3.0])
+    bearing = math.atan2(0.4, 0.7)
+    td = _raw([0.7, 0.4, bearing], [0.1, 0.05, 0.2])
+    out = TrackingReward(P_C, cfg)._step(td.clone(), td)
+    expected = 0 - 0.5 * bearing - 2.0 * 0.5 - (0.1 ** 2 + 3.0 * 0.2 ** 2)
+    assert out["reward"].item() == pytest.approx(expected, rel=1e-5)
+    assert out["reward_position"].item() == pytest.approx(-1.0, rel=1e-5)
+    assert out["reward_energy"].item() == pytest.approx(-(0.01 + 0.12), rel=1e-5)
+
+
+def test_reward_inside_tolerance_earns_r0_and_lost_pays_the_penalty():
+    cfg = RewardConfig()
+    td = _raw([0.405, 0.0, 0.0], [0.0, 0.0, 0.0], in_tol=True)
+    out = TrackingReward(P_C, cfg)._step(td.clone(), td)
+    assert out["reward"].item() == pytest.approx(1.0 - 2.0 * 0.005, rel=1e-5)
+    td = _raw([0.405, 0.0, 0.0], [0.0, 0.0, 0.0], terminated=True)
+    out = TrackingReward(P_C, cfg)._step(td.clone(), td)
+    assert out["reward"].item() == pytest.approx(-20.0 - 2.0 * 0.005, rel=1e-5)
+    assert out["reward_lost"].item() == -20.0
+
+
+def test_observation_is_eq5_scaled():
+    cfg = ObservationConfig(scale=[0.4, 0.3, 0.8, 0.15, 0.4])
+    bearing = math.atan2(-0.12, 0.52)
+    td = TensorDict({"target_body": torch.tensor([[0.52, -0.12, bearing]]),
+                     "vehicle_velocity": torch.tensor([[0.03, 0.01, -0.2]])}, [1])
+    obs = TrackingState(P_C, 0.015, cfg)._call(td)["observation"][0]
+    expected = torch.tensor([0.0, 0.12 / 0.4, -0.12 / 0.3, bearing / 0.8, 0.03 / 0.15, -0.2 / 0.4])
+    torch.testing.assert_close(obs, expected)
+    td["target_body"] = torch.tensor([[0.41, 0.005, 0.0122]])
+    assert TrackingState(P_C, 0.015, cfg)._call(td)["observation"][0, 0] == 1.0
+
+
+def test_state_disturbance_corrupts_the_observation_but_not_the_reward():
+    kw = dict(seed=0, task={"start": {"mode": "fixed"}})
+    clean = buv.make_env(4, **kw)
+    noisy = buv.make_env(4, disturbance={"state": {"enabled": True, "prob": 1.0, "std_mm": 50.0}}, **kw)
+    a = clean.rollout(5, policy=lambda td: td.set("action", torch.zeros(4, 2)))
+    b = noisy.rollout(5, policy=lambda td: td.set("action", torch.zeros(4, 2)))
+    torch.testing.assert_close(a["next", "reward"], b["next", "reward"])
+    torch.testing.assert_close(a["next", "vehicle_pose"], b["next", "vehicle_pose"])
+    err = (a["next", "target_body"][..., :2] - b["next", "target_body"][..., :2]) * 1000
+    assert b["next", "state_disturbance_active"].all()
+    assert 25 < err.std().item() < 75  # 50 mm noise
+    assert not torch.equal(a["next", "observation"], b["next", "observation"])
+
+
+def test_control_disturbance_perturbs_the_executed_frequencies_at_random_moments():
+    env = buv.make_env(256, seed=0, disturbance={"control": {"enabled": True, "prob": 0.1,
+                                                             "duration": 3, "std": 0.5}})
+    td = env.rollout(40, policy=lambda td: td.set("action", torch.zeros(256, 2)),
+                     break_when_any_done=False)
+    active = td["next", "control_disturbance_active"][..., 0]
+    cmd = td["next", "fin_command"]
+    frac = active.float().mean().item()
+    assert 0.1 < frac < 0.4  # p = 0.1 per step, 3-step events
+    assert (cmd[~active] == 0).all()
+    assert cmd[active].std().item() == pytest.approx(0.5, rel=0.2)
+
+
+def test_pushes_move_a_vehicle_at_rest():
+    still = buv.make_env(64, seed=0)
+    pushed = buv.make_env(64, seed=0, disturbance={"push": {"enabled": True, "prob": 0.2, "force": 1.0}})
+    zero = lambda td: td.set("action", torch.zeros(64, 2))  # noqa: E731
+    a = still.rollout(20, policy=zero, break_when_any_done=False)
+    b = pushed.rollout(20, policy=zero, break_when_any_done=False)
+    assert (a["next", "vehicle_velocity"] == 0).all()
+    moved = b["next", "vehicle_velocity"].abs().amax((1, 2)) > 1e-3
+    was_pushed = b["next", "push_active"].any(1)[..., 0]
+    assert torch.equal(moved, was_pushed) and was_pushed.any()
+
+
+def test_disturbance_clocks_reset_with_their_vehicles():
+    env = buv.make_env(4, seed=0, disturbance={"control": {"enabled": True, "prob": 1.0, "duration": 50}})
+    td = env.reset()
+    td = env.step(td.set("action", torch.zeros(4, 2)))["next"]
+    assert td["control_disturbance_active"].all()
+    mask = torch.tensor([[True], [False], [True], [False]])
+    reset = env.reset(td.set("_reset", mask))
+    torch.testing.assert_close(reset["control_disturbance_active"], ~mask)
+
+
+def test_metrics_count_control_steps_and_hold():
+    env = buv.make_env(1, seed=0)
+    td = env.reset()
+    assert td["steps_to_reach"].item() == -1 and not td["reached"].item()
+    # drive the env's flag by hand through three steps: out, in, in
+    metrics = [t for t in env.transform if type(t).__name__ == "TrackingMetrics"][0]
+    root = td.clone()
+    for step, flag in enumerate([False, True, True, False], start=1):
+        nxt = root.clone().set("in_tolerance", torch.tensor([[flag]])).set(
+            "step_count", torch.tensor([[step]]))
+        nxt = metrics._step(root, nxt)
+        root = nxt
+    assert root["reached"].item()
+    assert root["steps_to_reach"].item() == 2
+    assert root["steps_in_tolerance"].item() == 2
