@@ -51,12 +51,12 @@ class PIDConfig:
     target), so a negative gain is positive feedback and always a configuration error.
     """
 
-    p_r: float = 4.0  # P_r [1/rad]: yaw proportional gain on dpsi
-    i_r: float = 0.0  # I_r [1/(rad s)]: yaw integral gain on int dpsi dt
-    d_r: float = 4.0  # D_r [s/rad]: yaw derivative gain on d(dpsi)/dt
-    p_x: float = 15.0  # P_x [1/m]: surge proportional gain on dx
-    i_x: float = 0.0  # I_x [1/(m s)]: surge integral gain on int dx dt
-    d_x: float = 20.0  # D_x [s/m]: surge derivative gain on d(dx)/dt
+    p_r: float = 5.04  # P_r [1/rad]: yaw proportional gain on dpsi
+    i_r: float = 0.04  # I_r [1/(rad s)]: yaw integral gain on int dpsi dt
+    d_r: float = 9.6  # D_r [s/rad]: yaw derivative gain on d(dpsi)/dt
+    p_x: float = 21.6  # P_x [1/m]: surge proportional gain on dx
+    i_x: float = 0.2  # I_x [1/(m s)]: surge integral gain on int dx dt
+    d_x: float = 44.4  # D_x [s/m]: surge derivative gain on d(dx)/dt
     rho_r1: float = 1.0  # rho_r1 [-]: weight of the yaw component in the left fin f1
     rho_r2: float = 1.0  # rho_r2 [-]: weight of the yaw component in the right fin f2
     rho_x1: float = 1.0  # rho_x1 [-]: weight of the surge component in the left fin f1
