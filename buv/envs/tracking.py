@@ -13,6 +13,7 @@ tensordict is applied over the step (pushes; see ``buv.transforms.RandomPush``).
 from __future__ import annotations
 
 import math
+import numbers
 
 import torch
 from tensordict import TensorDict, TensorDictBase
@@ -52,15 +53,15 @@ class BUVTrackingEnv(EnvBase):
     def __init__(self, sim: SimConfig | None = None, task: TaskConfig | None = None,
                  num_envs: int = 1, device: torch.device | str = "cpu", seed: int | None = None,
                  check_actions: bool = True):
-        if not isinstance(num_envs, int) or isinstance(num_envs, bool) or num_envs < 1:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, numbers.Integral) or num_envs < 1:
             raise ValueError(f"num_envs={num_envs!r} is not allowed: num_envs must be an int >= 1")
         sim = SimConfig() if sim is None else sim
         task = TaskConfig() if task is None else task
         sim.validate()
         task.validate()
-        super().__init__(device=device, batch_size=torch.Size([num_envs]))
+        super().__init__(device=device, batch_size=torch.Size([int(num_envs)]))
         self.sim_cfg, self.task = sim, task
-        self.num_envs = num_envs
+        self.num_envs = num_envs = int(num_envs)
         self.check_actions = check_actions
         self.sim = BUVSimulator(sim, task.target, num_envs, self.device)
         self.rng = torch.Generator(device=self.device)

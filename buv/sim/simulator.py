@@ -6,6 +6,8 @@ It knows nothing of rewards or learning: it integrates the plant (``dynamics``),
 
 from __future__ import annotations
 
+import numbers
+
 import torch
 
 from buv.sim import dynamics
@@ -21,10 +23,10 @@ class BUVSimulator:
     def __init__(self, cfg: SimConfig, target: TargetConfig, num_envs: int,
                  device: torch.device | str = "cpu", dtype=torch.float32):
         cfg.validate()
-        if not isinstance(num_envs, int) or num_envs <= 0:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, numbers.Integral) or num_envs <= 0:
             raise ValueError(f"num_envs={num_envs!r} is not allowed: num_envs must be an int >= 1")
         self.cfg = cfg
-        self.num_envs = num_envs
+        self.num_envs = num_envs = int(num_envs)
         self.device = torch.device(device)
         self.dtype = dtype
         self.state = torch.zeros(dynamics.STATE_DIM, num_envs, device=self.device, dtype=dtype)

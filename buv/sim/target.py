@@ -32,6 +32,9 @@ class TargetConfig:
         _require(self.walk_std >= 0, "task.target.walk_std", self.walk_std, ">= 0")
         _require(self.walk_tau > 0, "task.target.walk_tau", self.walk_tau, "> 0 [s]")
         _require(self.max_speed > 0, "task.target.max_speed", self.max_speed, "> 0 [m/s]")
+        if self.kind == "random_walk":
+            _require(self.speed <= self.max_speed, "task.target.speed", self.speed,
+                     f"<= max_speed={self.max_speed} for a random walk")
 
 
 class TargetMotion:
