@@ -94,9 +94,10 @@ def rk4_step(s: torch.Tensor, cmd: torch.Tensor, wrench: torch.Tensor, coef: tor
     c, u, w = coef.unbind(0), cmd.unbind(0), wrench.unbind(0)
     for _ in range(substeps):
         k1 = derivative(s, u, w, c, inflow_loss)
-        k2 = derivative(s + half * k1, u, w, c, inflow_loss)
-        k3 = derivative(s + half * k2, u, w, c, inflow_loss)
-        k4 = derivative(s + dt * k3, u, w, c, inflow_loss)
-        s = s + sixth * (k1 + 2.0 * (k2 + k3) + k4)
+        k2 = derivative(torch.add(s, k1, alpha=half), u, w, c, inflow_loss)
+        k3 = derivative(torch.add(s, k2, alpha=half), u, w, c, inflow_loss)
+        k4 = derivative(torch.add(s, k3, alpha=dt), u, w, c, inflow_loss)
+        # s + dt/6 (k1 + 2 k2 + 2 k3 + k4), in fused adds (fewer eager ops per substep)
+        s = torch.add(s, torch.add(k1, k2 + k3, alpha=2.0) + k4, alpha=sixth)
     psi = torch.remainder(s[PSI] + torch.pi, 2 * torch.pi) - torch.pi
     return torch.cat((s[:PSI], psi[None], s[PSI + 1:]))
