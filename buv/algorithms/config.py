@@ -1,0 +1,111 @@
+"""Configuration schemas of the learning algorithms (Hydra groups ``algo`` and ``target``).
+
+Plain dataclasses: usable without Hydra, checked by OmegaConf when they are, and validated by
+``validate()``, which raises ``ValueError`` naming the key and the allowed range. The defaults are
+the fast configuration seen to learn on this plant (``SPEC.md``), not the paper's preset (gamma
+0.9, batch 32), which the training config carries as a named preset.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+ALGORITHMS = ("ddpg", "td3", "sac")  # the paper's DDPG and the two baselines of Fig. 7
+LOSS_FUNCTIONS = ("l2", "smooth_l1", "l1")  # critic regression losses on the TD error
+TARGET_UPDATE_KINDS = ("periodic", "soft")  # eq. 19 with FA/FQ, or TorchRL's SoftUpdate
+
+
+def _bad(key: str, value, allowed: str) -> ValueError:
+    return ValueError(f"{key}={value!r} is not allowed: {key} must be {allowed}")
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _check_positive(prefix: str, obj, names: tuple[str, ...]) -> None:
+    for name in names:
+        v = getattr(obj, name)
+        if not (_is_number(v) and v > 0):
+            raise _bad(f"{prefix}.{name}", v, "a finite number > 0")
+
+
+def _check_int_ge1(prefix: str, obj, names: tuple[str, ...]) -> None:
+    for name in names:
+        v = getattr(obj, name)
+        if not (isinstance(v, int) and not isinstance(v, bool) and v >= 1):
+            raise _bad(f"{prefix}.{name}", v, "an integer >= 1")
+
+
+@dataclass
+class AlgoConfig:
+    """Which actor-critic algorithm and its hyper-parameters (Hydra: ``algo.*``)."""
+
+    name: str = "ddpg"  # one of ALGORITHMS; "ddpg" is the paper's (Algorithm 1)
+    gamma: float = 0.95  # gamma, eqs. 8 and 14: discount per control step (paper: 0.9)
+    actor_lr: float = 1e-3  # alpha_theta, Algorithm 1: Adam learning rate of the actor
+    critic_lr: float = 1e-3  # alpha_W, Algorithm 1 / eq. 15: Adam learning rate of the critic(s)
+    batch_size: int = 128  # T, Algorithm 1: transitions per gradient step (paper: 32)
+    loss_function: str = "l2"  # critic loss on delta_t (eq. 14); l2 is eq. 15's squared error
+    max_grad_norm: float | None = None  # ours: clip each net's gradient 2-norm; None = no clipping
+    num_qvalue_nets: int = 2  # TD3/SAC: twin critics (min over them in the target); DDPG uses 1
+    policy_delay: int = 2  # TD3: actor (and its target) updated every policy_delay updates
+    policy_noise: float = 0.2  # TD3: std of the target-policy smoothing noise [action units]
+    noise_clip: float = 0.5  # TD3: clip of that noise [action units]
+    alpha_init: float = 1.0  # SAC: initial entropy temperature alpha
+    alpha_lr: float = 1e-3  # SAC: Adam learning rate of log(alpha)
+    fixed_alpha: bool = False  # SAC: keep alpha at alpha_init instead of tuning it
+    target_entropy: float | None = None  # SAC: entropy target [nats]; None = -|a| = -2
+
+    def validate(self) -> None:
+        if self.name not in ALGORITHMS:
+            raise _bad("algo.name", self.name, f"one of {ALGORITHMS}")
+        if not (_is_number(self.gamma) and 0 < self.gamma <= 1):
+            raise _bad("algo.gamma", self.gamma, "in (0, 1] (eq. 8)")
+        _check_positive("algo", self, ("actor_lr", "critic_lr", "alpha_lr", "alpha_init"))
+        _check_int_ge1("algo", self, ("batch_size", "num_qvalue_nets", "policy_delay"))
+        if self.loss_function not in LOSS_FUNCTIONS:
+            raise _bad("algo.loss_function", self.loss_function, f"one of {LOSS_FUNCTIONS}")
+        if self.max_grad_norm is not None and not (
+                _is_number(self.max_grad_norm) and self.max_grad_norm > 0):
+            raise _bad("algo.max_grad_norm", self.max_grad_norm, "a finite number > 0 or None")
+        for name in ("policy_noise", "noise_clip"):
+            v = getattr(self, name)
+            if not (_is_number(v) and v >= 0):
+                raise _bad(f"algo.{name}", v, "a finite number >= 0")
+        if self.target_entropy is not None and not _is_number(self.target_entropy):
+            raise _bad("algo.target_entropy", self.target_entropy, "a finite number or None")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass
+class TargetUpdateConfig:
+    """How the target networks follow the trained ones (Hydra: ``target.*``).
+
+    ``periodic`` is eq. 19: the target actor is soft-updated every FA updates and the target
+    critic(s) every FQ updates (the paper: "generally FQ < FA", so the critic's evaluation is
+    fresher than the policy it judges). ``soft`` is TorchRL's ``SoftUpdate``, every update
+    (Table I's methods without "target network asynchronous update").
+    """
+
+    kind: str = "periodic"  # one of TARGET_UPDATE_KINDS
+    tau: float = 0.005  # tau, eq. 19: theta' <- tau theta + (1 - tau) theta'
+    fa: int = 2  # FA, eq. 19: target-actor period [actor updates]
+    fq: int = 1  # FQ, eq. 19: target-critic period [critic updates]
+
+    def validate(self) -> None:
+        if self.kind not in TARGET_UPDATE_KINDS:
+            raise _bad("target.kind", self.kind, f"one of {TARGET_UPDATE_KINDS}")
+        if not (_is_number(self.tau) and 0 < self.tau <= 1):
+            raise _bad("target.tau", self.tau, "in (0, 1] (eq. 19)")
+        _check_int_ge1("target", self, ("fa", "fq"))
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+__all__ = ["ALGORITHMS", "LOSS_FUNCTIONS", "TARGET_UPDATE_KINDS", "AlgoConfig",
+           "TargetUpdateConfig"]

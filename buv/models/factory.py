@@ -1,0 +1,126 @@
+"""``make_actor`` / ``make_critic``: the Fig. 4 networks wrapped as TorchRL modules.
+
+Every algorithm sees the same keys: the actor reads ``observation`` and writes ``action`` in
+[-1, 1]; the critic reads ``observation`` and ``action`` and writes ``state_action_value``. TD3 and
+SAC need two critics: we build one and let the TorchRL loss replicate it (``num_qvalue_nets=2``),
+which gives two independently initialised parameter sets behind one vmapped module.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import torch
+from tensordict.nn import NormalParamExtractor, TensorDictModule
+from torch import nn
+from torchrl.data import Bounded, Composite, TensorSpec
+from torchrl.envs.utils import ExplorationType
+from torchrl.modules import Actor, ProbabilisticActor, TanhNormal, ValueOperator
+
+from buv.algorithms.config import ALGORITHMS
+from buv.models.networks import FusionCritic, actor_trunk, deterministic_actor_net
+
+STOCHASTIC_ALGORITHMS = ("sac",)  # algorithms whose actor is a TanhNormal ProbabilisticActor
+
+
+@dataclass
+class ModelConfig:
+    """Layer sizes of Fig. 4 (Hydra: ``model.*``). The defaults are the paper's exactly."""
+
+    obs_dim: int = 6  # |s|, eq. 6: [D, dx, dy, dpsi, u, r_z] (scaled, see buv.transforms.state)
+    action_dim: int = 2  # |a|: [f_1, f_2], the left and right fin frequencies, in [-1, 1]
+    actor_hidden: list[int] = field(default_factory=lambda: [200, 200, 10])  # Fig. 4a hidden 1-3
+    critic_embed: int = 200  # Fig. 4b hidden layers 0 (s) and 1 (a), summed, ReLU6
+    critic_hidden: list[int] = field(default_factory=lambda: [200, 10])  # Fig. 4b hidden 2-3
+    sac_scale_mapping: str = "biased_softplus_1.0"  # SAC only (ours): std = softplus(x + b) + lb
+    sac_scale_lb: float = 1e-4  # SAC only (ours): lower bound on the pre-tanh std
+
+    def validate(self) -> None:
+        for name in ("obs_dim", "action_dim", "critic_embed"):
+            v = getattr(self, name)
+            if not (isinstance(v, int) and v >= 1):
+                raise ValueError(f"model.{name}={v!r} is not allowed: must be an integer >= 1")
+        for name in ("actor_hidden", "critic_hidden"):
+            v = list(getattr(self, name))
+            if not v or not all(isinstance(w, int) and w >= 1 for w in v):
+                raise ValueError(f"model.{name}={v!r} is not allowed: must be a non-empty list "
+                                 "of integers >= 1")
+        if not self.sac_scale_lb > 0:
+            raise ValueError(f"model.sac_scale_lb={self.sac_scale_lb!r} is not allowed: must "
+                             "be > 0")
+
+
+def _check_algo(algo: str) -> str:
+    if algo not in ALGORITHMS:
+        raise ValueError(f"algo.name={algo!r} is not allowed: choose one of {ALGORITHMS}")
+    return algo
+
+
+def unbatched_action_spec(action_spec: TensorSpec, action_dim: int | None = None) -> Bounded:
+    """The action spec of one vehicle, ``Bounded([-1, 1], shape=[action_dim])``.
+
+    Accepts the env's batched ``action_spec`` ([N, 2]) or its ``full_action_spec`` (a
+    ``Composite`` with an ``action`` entry): the losses (TD3's target-policy clamp, SAC's target
+    entropy) need the per-vehicle bounds, not the batched ones. The algorithms assume the paper's
+    normalised action space, so other bounds are an error rather than silently rescaled.
+    """
+    if isinstance(action_spec, Composite):
+        action_spec = action_spec["action"]
+    if not isinstance(action_spec, Bounded):
+        raise ValueError(f"the action spec must be Bounded, got {type(action_spec).__name__}")
+    n = action_spec.shape[-1] if action_dim is None else action_dim
+    low = action_spec.space.low.reshape(-1, n)
+    high = action_spec.space.high.reshape(-1, n)
+    if not (torch.all(low == -1) and torch.all(high == 1)):
+        raise ValueError("the action spec must be [-1, 1] on every fin (the Fig. 4 actor ends in "
+                         f"tanh); got low={low[0].tolist()} high={high[0].tolist()}")
+    return Bounded(low=-1.0, high=1.0, shape=(n,), device=action_spec.device,
+                   dtype=action_spec.dtype)
+
+
+def make_actor(algo: str, cfg: ModelConfig | None = None, action_spec: TensorSpec | None = None,
+               device: torch.device | str = "cpu") -> TensorDictModule:
+    """The policy of Fig. 4a: ``observation`` -> ``action`` in [-1, 1].
+
+    DDPG/TD3: a deterministic ``Actor`` (trunk + tanh). SAC: a ``ProbabilisticActor`` on the same
+    trunk whose last layer emits ``loc`` and ``scale`` (``NormalParamExtractor``) of a
+    ``TanhNormal``; it samples under ``ExplorationType.RANDOM`` (and outside any exploration
+    context, as TorchRL's collectors expect) and returns ``tanh(loc)`` under ``DETERMINISTIC``.
+    """
+    algo = _check_algo(algo)
+    cfg = ModelConfig() if cfg is None else cfg
+    cfg.validate()
+    spec = (Bounded(low=-1.0, high=1.0, shape=(cfg.action_dim,)) if action_spec is None
+            else unbatched_action_spec(action_spec, cfg.action_dim))
+    spec = spec.to(device)
+    if algo in STOCHASTIC_ALGORITHMS:
+        net = nn.Sequential(
+            actor_trunk(cfg.obs_dim, cfg.actor_hidden, 2 * cfg.action_dim),
+            NormalParamExtractor(scale_mapping=cfg.sac_scale_mapping, scale_lb=cfg.sac_scale_lb),
+        ).to(device)
+        params = TensorDictModule(net, in_keys=["observation"], out_keys=["loc", "scale"])
+        return ProbabilisticActor(
+            params, in_keys=["loc", "scale"], out_keys=["action"], spec=spec,
+            distribution_class=TanhNormal,
+            distribution_kwargs={"low": spec.space.low, "high": spec.space.high},
+            default_interaction_type=ExplorationType.RANDOM, return_log_prob=False)
+    net = deterministic_actor_net(cfg.obs_dim, cfg.actor_hidden, cfg.action_dim).to(device)
+    return Actor(net, in_keys=["observation"], out_keys=["action"], spec=spec)
+
+
+def make_critic(algo: str, cfg: ModelConfig | None = None,
+                device: torch.device | str = "cpu") -> ValueOperator:
+    """Q(s, a) of Fig. 4b: (``observation``, ``action``) -> ``state_action_value`` [1].
+
+    The same single critic for every algorithm; TD3/SAC's second Q-network is made by the loss
+    (``num_qvalue_nets=2``, see ``buv.algorithms.losses``)."""
+    _check_algo(algo)
+    cfg = ModelConfig() if cfg is None else cfg
+    cfg.validate()
+    net = FusionCritic(cfg.obs_dim, cfg.action_dim, cfg.critic_embed, cfg.critic_hidden)
+    return ValueOperator(net.to(device), in_keys=["observation", "action"],
+                         out_keys=["state_action_value"])
+
+
+__all__ = ["ModelConfig", "STOCHASTIC_ALGORITHMS", "make_actor", "make_critic",
+           "unbatched_action_spec"]

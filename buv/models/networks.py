@@ -1,0 +1,76 @@
+"""The networks of Fig. 4, as plain ``nn.Module``s (no TensorDict, no RL).
+
+Actor (Fig. 4a): ``s [6] -> 200 ReLU6 -> 200 ReLU6 -> 10 ReLU -> 2``, squashed to [-1, 1] by tanh
+(the paper's output "activation is [-1, 1]"). Critic (Fig. 4b): the state and the action each go
+through their own linear layer (hidden layers 0 and 1, 200 units), are summed and activated by
+ReLU6, then ``200 ReLU6 -> 10 ReLU -> 1`` linear. The 10-unit bottleneck and ReLU6 are the paper's
+choice; we keep them exactly so that the architecture is not one of the differences between our
+results and theirs. Initialisation is PyTorch's default (the paper does not give one).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import torch
+from torch import nn
+
+
+def mlp(in_dim: int, hidden: Sequence[int], activations: Sequence[type[nn.Module]],
+        out_dim: int | None = None) -> nn.Sequential:
+    """``Linear -> activation`` for each hidden width, then an optional linear output layer."""
+    if len(hidden) != len(activations):
+        raise ValueError(f"{len(hidden)} hidden widths but {len(activations)} activations")
+    layers: list[nn.Module] = []
+    d = in_dim
+    for width, act in zip(hidden, activations, strict=True):
+        layers += [nn.Linear(d, width), act()]
+        d = width
+    if out_dim is not None:
+        layers.append(nn.Linear(d, out_dim))
+    return nn.Sequential(*layers)
+
+
+def trunk_activations(n: int) -> list[type[nn.Module]]:
+    """Fig. 4a's activations for ``n`` hidden layers: ReLU6 on all but the last, ReLU on the last
+    (200 ReLU6, 200 ReLU6, 10 ReLU)."""
+    return [nn.ReLU6] * (n - 1) + [nn.ReLU] if n else []
+
+
+class FusionCritic(nn.Module):
+    """Q(s, a) of Fig. 4b: separate linear embeddings of s and a, summed, then an MLP.
+
+    Summing (rather than concatenating) the two 200-unit embeddings is how the paper injects the
+    action; it is equivalent to one linear layer on ``[s, a]`` with a shared bias split in two, so
+    it costs nothing and keeps the layer count of the figure.
+    """
+
+    def __init__(self, obs_dim: int, action_dim: int, embed_dim: int,
+                 hidden: Sequence[int]):
+        super().__init__()
+        self.state_embed = nn.Linear(obs_dim, embed_dim)  # hidden layer 0 (s -> 200)
+        self.action_embed = nn.Linear(action_dim, embed_dim)  # hidden layer 1 (a -> 200)
+        self.fuse_act = nn.ReLU6()  # activation of the sum
+        # hidden layers 2 (200 ReLU6) and 3 (10 ReLU), then the linear output (1)
+        self.head = mlp(embed_dim, hidden, trunk_activations(len(hidden)), out_dim=1)
+
+    def forward(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        return self.head(self.fuse_act(self.state_embed(observation) + self.action_embed(action)))
+
+
+def actor_trunk(obs_dim: int, hidden: Sequence[int], out_dim: int) -> nn.Sequential:
+    """Fig. 4a without the output squashing: ``6 -> 200 ReLU6 -> 200 ReLU6 -> 10 ReLU -> out``.
+
+    DDPG/TD3 append ``Tanh`` (out = 2); SAC uses the same trunk with out = 4 (loc and scale of a
+    TanhNormal, the tanh then lives in the distribution)."""
+    return mlp(obs_dim, hidden, trunk_activations(len(hidden)), out_dim=out_dim)
+
+
+def deterministic_actor_net(obs_dim: int, hidden: Sequence[int], action_dim: int) -> nn.Sequential:
+    """Fig. 4a: the trunk followed by tanh, so that actions lie in [-1, 1]."""
+    net = actor_trunk(obs_dim, hidden, action_dim)
+    net.append(nn.Tanh())
+    return net
+
+
+__all__ = ["FusionCritic", "actor_trunk", "deterministic_actor_net", "mlp", "trunk_activations"]

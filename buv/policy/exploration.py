@@ -1,0 +1,141 @@
+"""Exploration noise of eq. 20: Gaussian noise whose std decays exponentially to a floor.
+
+    c_t = max(c_0 * decay^t, floor),    a_t <- clip(a_t + N(0, c_t^2), -1, 1)
+
+The std is computed in closed form from a counter ``t`` held as a tensor buffer, so that the
+schedule is part of the module's ``state_dict`` (with the noise generator's state, see
+``get_extra_state``): a resumed run continues the same schedule and the same noise stream.
+
+The paper's numbers (0.999 per t, floor 0.01) are for its 600-step epochs and leave ``t``'s unit
+open; our defaults count *frames* (vehicle control steps, summed over the batch of vehicles) and
+are chosen for a ~5-minute CPU run at ~1,000 frames/s (16 vehicles, ~65 vector steps/s):
+decay 0.99999 per frame brings 0.3 to the 0.1 floor after ln(3)/1e-5 ~ 110,000 frames (~2 min).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+from tensordict.utils import NestedKey
+from torchrl.envs.utils import ExplorationType, exploration_type
+
+NOISE_KINDS = ("decay", "none")  # eq. 20's decaying Gaussian, or no added noise
+SCHEDULE_UNITS = ("frames", "episodes")  # what the schedules' t counts
+
+
+def exploring() -> bool:
+    """Whether random exploration is on: ``ExplorationType.RANDOM`` or no context set (TorchRL's
+    rule, as in its ``AdditiveGaussianModule``); deterministic/mode/mean evaluation turns it off."""
+    return exploration_type() in (ExplorationType.RANDOM, None)
+
+
+def _check_unit(key: str, unit: str) -> None:
+    if unit not in SCHEDULE_UNITS:
+        raise ValueError(f"{key}={unit!r} is not allowed: {key} must be one of {SCHEDULE_UNITS}")
+
+
+def _check_decay(key: str, v) -> None:
+    if not (isinstance(v, (int, float)) and 0 < v <= 1):
+        raise ValueError(f"{key}={v!r} is not allowed: {key} must be in (0, 1]")
+
+
+@dataclass
+class ExplorationConfig:
+    """Eq. 20's exploration noise (Hydra: ``exploration.*``)."""
+
+    kind: str = "decay"  # one of NOISE_KINDS; "none" = no added noise (Table I method 5)
+    c0: float = 0.3  # c_0, eq. 20: initial noise std [action units, fins in [-1, 1]]
+    decay: float = 0.99999  # eq. 20's 0.999: factor per unit of t (0.3 -> 0.1 in ~110k frames)
+    floor: float = 0.1  # eq. 20's 0.01: lower bound on c_t [action units]
+    unit: str = "frames"  # what t counts: "frames" (vehicle steps) or "episodes"
+
+    def validate(self) -> None:
+        if self.kind not in NOISE_KINDS:
+            raise ValueError(f"exploration.kind={self.kind!r} is not allowed: "
+                             f"exploration.kind must be one of {NOISE_KINDS}")
+        for name in ("c0", "floor"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise ValueError(f"exploration.{name}={v!r} is not allowed: must be a finite "
+                                 "number >= 0")
+        _check_decay("exploration.decay", self.decay)
+        _check_unit("exploration.unit", self.unit)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+class ScheduleCounter(TensorDictModuleBase):
+    """Base of the annealed modules: a counter ``t`` (int64 buffer), the unit it counts and a
+    private ``torch.Generator`` whose state travels in ``state_dict()`` (``get_extra_state``)."""
+
+    def __init__(self, unit: str, seed: int, device: torch.device | str | None = None):
+        super().__init__()
+        _check_unit("unit", unit)
+        self.unit = unit
+        device = torch.device("cpu" if device is None else device)
+        self.register_buffer("t", torch.zeros((), dtype=torch.int64, device=device))
+        self.generator = torch.Generator(device=device)
+        self.generator.manual_seed(int(seed))
+
+    def advance(self, frames: int | torch.Tensor = 0, episodes: int | torch.Tensor = 0) -> None:
+        """Move ``t`` by the frames or the episodes just collected, whichever ``unit`` says.
+        Tensors are accepted (no host sync needed to count finished episodes)."""
+        n = frames if self.unit == "frames" else episodes
+        self.t.add_(torch.as_tensor(n).to(self.t))
+
+    def _draw(self, fn, shape: torch.Size, like: torch.Tensor) -> torch.Tensor:
+        g = self.generator
+        out = fn(shape, generator=g, device=g.device, dtype=like.dtype)
+        return out if out.device == like.device else out.to(like.device)
+
+    def get_extra_state(self) -> dict[str, Any]:
+        return {"rng_state": self.generator.get_state()}
+
+    def set_extra_state(self, state: dict[str, Any]) -> None:
+        self.generator.set_state(state["rng_state"])
+
+
+class DecayingGaussianNoise(ScheduleCounter):
+    """Adds ``N(0, c_t^2)`` to ``action_key`` and clips to [-1, 1] (eq. 20), only while
+    exploring (``ExplorationType.RANDOM`` or no context); under ``DETERMINISTIC`` it is the
+    identity. Noise is drawn from the module's own generator, on ``device``."""
+
+    def __init__(self, c0: float = 0.3, decay: float = 0.99999, floor: float = 0.1,
+                 unit: str = "frames", *, seed: int = 0, device: torch.device | str | None = None,
+                 action_key: NestedKey = "action", low: float = -1.0, high: float = 1.0):
+        super().__init__(unit, seed, device)
+        _check_decay("decay", decay)
+        self.c0, self.decay, self.floor = float(c0), float(decay), float(floor)
+        self.low, self.high = float(low), float(high)
+        self.action_key = action_key
+        self.in_keys = [action_key]
+        self.out_keys = [action_key]
+
+    @classmethod
+    def from_config(cls, cfg: ExplorationConfig, *, seed: int = 0,
+                    device: torch.device | str | None = None) -> DecayingGaussianNoise:
+        cfg.validate()
+        return cls(cfg.c0, cfg.decay, cfg.floor, cfg.unit, seed=seed, device=device)
+
+    def std(self) -> torch.Tensor:
+        """c_t = max(c_0 decay^t, floor), a 0-d float32 tensor (computed in float64)."""
+        c = self.c0 * torch.exp(self.t.double() * math.log(self.decay))
+        return c.clamp_min(self.floor).float()
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        if exploring():
+            a = tensordict.get(self.action_key)
+            noise = self._draw(torch.randn, a.shape, a)
+            tensordict.set(self.action_key,
+                           (a + self.std().to(a) * noise).clamp(self.low, self.high))
+        return tensordict
+
+
+__all__ = ["DecayingGaussianNoise", "ExplorationConfig", "NOISE_KINDS", "SCHEDULE_UNITS",
+           "ScheduleCounter", "exploring"]

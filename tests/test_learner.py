@@ -1,0 +1,183 @@
+"""The Learner: one gradient step per call for DDPG, TD3 and SAC, priorities, delays, determinism."""
+
+import pytest
+import torch
+from tensordict import TensorDict
+
+import buv
+from buv.algorithms import AlgoConfig, Learner, TargetUpdateConfig
+from buv.models import make_actor, make_critic
+from buv.replay import ReplayConfig, make_replay_buffer
+
+torch.set_num_threads(1)
+ALGOS = ["ddpg", "td3", "sac"]
+
+
+@pytest.fixture(scope="module")
+def env():
+    return buv.make_env(4, seed=0)
+
+
+@pytest.fixture(scope="module")
+def transitions(env):
+    """128 transitions of random actions from the real env (4 vehicles x 32 steps)."""
+    torch.manual_seed(0)
+    return env.rollout(32, break_when_any_done=False).reshape(-1)
+
+
+def _learner(algo, env, seed=0, target=None, aux_weight=0.0, **algo_kw):
+    torch.manual_seed(seed)
+    actor = make_actor(algo, action_spec=env.action_spec)
+    critic = make_critic(algo)
+    return Learner(AlgoConfig(name=algo, **algo_kw), target or TargetUpdateConfig(), actor,
+                   critic, env.action_spec, aux_weight=aux_weight)
+
+
+def _flat(params) -> torch.Tensor:
+    return torch.cat([p.detach().reshape(-1) for p in params.values(True, True)])
+
+
+@pytest.mark.parametrize("algo", ALGOS)
+def test_update_on_env_batch_writes_a_detached_nonnegative_td_error_per_sample(algo, env,
+                                                                               transitions):
+    learner = _learner(algo, env)
+    batch = transitions[:32].clone()
+    metrics = learner.update(batch)
+    td = batch["td_error"]
+    assert td.shape == (32,) and not td.requires_grad and (td >= 0).all()
+    assert metrics.batch_size == torch.Size([])
+    for k, v in metrics.items():
+        assert v.shape == () and not v.requires_grad, k
+    assert torch.isfinite(metrics["loss_critic"])
+
+
+@pytest.mark.parametrize("algo", ALGOS)
+def test_prioritized_replay_draws_high_td_transitions_more_often(algo, env, transitions):
+    learner = _learner(algo, env)
+    data = transitions.clone()
+    high = torch.zeros(len(data), dtype=torch.bool)
+    high[::8] = True  # 16 of 128 transitions get a huge reward, hence a huge |delta|
+    data["next", "reward"][high] = 50.0
+    cfg = ReplayConfig(kind="prioritized", size=len(data), alpha=0.6, beta=0.4)
+    rb = make_replay_buffer(cfg, batch_size=4000)
+    data["index"] = rb.extend(data)
+    learner.update(data)
+    rb.update_tensordict_priority(data)
+    p = (data["td_error"] + cfg.eps) ** cfg.alpha
+    expected = (p[high].sum() / p.sum()).item()
+    drawn = rb.sample()["index"]
+    measured = high[drawn].float().mean().item()
+    assert expected > 2 * high.float().mean().item()
+    assert measured == pytest.approx(expected, abs=0.04)
+
+
+def test_uniform_replay_ignores_priorities(env, transitions):
+    rb = make_replay_buffer(ReplayConfig(kind="uniform", size=128), batch_size=16)
+    data = transitions.clone()
+    rb.extend(data)
+    _learner("ddpg", env).update(data)
+    rb.update_tensordict_priority(data)  # a no-op, so the loop need not branch
+    assert rb.sample().shape == (16,)
+
+
+def test_td3_updates_actor_and_its_target_only_every_policy_delay_updates(env, transitions):
+    learner = _learner("td3", env, target=TargetUpdateConfig(kind="periodic", fa=1, fq=1),
+                       policy_delay=2)
+    lm = learner.loss_module
+    batch = transitions[:32].clone()
+    for n in range(1, 7):
+        actor0, target0 = _flat(lm.actor_network_params), _flat(lm.target_actor_network_params)
+        critic0 = _flat(lm.qvalue_network_params)
+        m = learner.update(batch)
+        actor_moved = not torch.equal(actor0, _flat(lm.actor_network_params))
+        target_moved = not torch.equal(target0, _flat(lm.target_actor_network_params))
+        assert actor_moved == target_moved == (n % 2 == 0) == bool(m["actor_updated"]), n
+        assert not torch.equal(critic0, _flat(lm.qvalue_network_params))
+    assert learner.num_updates == 6 and learner.num_actor_updates == 3
+
+
+def test_sac_tunes_alpha_unless_fixed(env, transitions):
+    batch = transitions[:32].clone()
+    tuned = _learner("sac", env)
+    a0 = tuned.loss_module.log_alpha.detach().clone()
+    for _ in range(5):
+        m = tuned.update(batch)
+    assert not torch.equal(a0, tuned.loss_module.log_alpha.detach())
+    assert "alpha" in m and "loss_alpha" in m
+    fixed = _learner("sac", env, fixed_alpha=True)
+    a0 = fixed.loss_module.log_alpha.detach().clone()
+    for _ in range(3):
+        fixed.update(batch)
+    assert torch.equal(a0, fixed.loss_module.log_alpha.detach())
+
+
+@pytest.mark.parametrize("algo", ALGOS)
+def test_same_seed_gives_identical_losses_over_200_updates(algo, env, transitions):
+    def run():
+        learner = _learner(algo, env, seed=7)
+        torch.manual_seed(11)
+        batch = transitions[:8].clone()
+        hist = [learner.update(batch) for _ in range(200)]
+        return torch.stack(hist)
+
+    a, b = run(), run()
+    for k in ("loss_critic", "loss_actor", "td_error_mean"):  # TD3's first loss_actor is NaN
+        torch.testing.assert_close(a[k], b[k], rtol=0, atol=0, equal_nan=True, msg=k)
+
+
+@pytest.mark.parametrize("algo", ALGOS)
+def test_state_dict_round_trip_continues_identically(algo, env, transitions):
+    batch = transitions[:16].clone()
+    src = _learner(algo, env, seed=1)
+    for _ in range(3):
+        src.update(batch)
+    dst = _learner(algo, env, seed=2)
+    dst.load_state_dict(src.state_dict())
+    assert dst.num_updates == 3
+    torch.manual_seed(5)
+    a = torch.stack([src.update(batch) for _ in range(3)])
+    torch.manual_seed(5)
+    b = torch.stack([dst.update(batch) for _ in range(3)])
+    for k in a.keys():
+        torch.testing.assert_close(a[k], b[k], rtol=0, atol=0, equal_nan=True, msg=k)
+
+
+def test_aux_loss_is_mean_squared_distance_to_pid_on_supervised_samples_only(env):
+    """Our extension (not the paper's): aux_weight * ||pi(s) - a_pid||^2 on supervised rows."""
+    learner = _learner("ddpg", env, aux_weight=1.0)
+    obs = torch.randn(10, 6)
+    supervised = torch.zeros(10, 1, dtype=torch.bool)
+    supervised[:4] = True
+    batch = TensorDict(observation=obs, pid_action=torch.full((10, 2), 0.5),
+                       supervised=supervised, batch_size=[10])
+    with torch.no_grad():
+        a = learner.actor(TensorDict(observation=obs, batch_size=[10]))["action"]
+        expected = ((a[:4] - 0.5) ** 2).sum(-1).mean()
+        torch.testing.assert_close(learner.aux_loss(batch), expected)
+        batch["supervised"] = torch.zeros(10, 1, dtype=torch.bool)
+        assert learner.aux_loss(batch).item() == 0.0
+
+
+def test_aux_loss_pulls_the_actor_towards_the_pid(env, transitions):
+    batch = transitions[:32].clone()
+    batch["pid_action"] = torch.full((32, 2), 0.5)
+    batch["supervised"] = torch.ones(32, 1, dtype=torch.bool)
+    learner = _learner("ddpg", env, aux_weight=10.0)
+    first = learner.update(batch)["loss_aux"]
+    for _ in range(30):
+        last = learner.update(batch)["loss_aux"]
+    assert last < 0.5 * first
+
+
+@pytest.mark.parametrize("algo", ALGOS)
+def test_grad_clipping_reports_norms_and_keeps_metric_keys_stable(algo, env, transitions):
+    learner = _learner(algo, env, max_grad_norm=1e-3)
+    batch = transitions[:16].clone()
+    first, second = learner.update(batch), learner.update(batch)
+    assert set(first.keys()) == set(second.keys())
+    assert second["grad_norm_critic"] > 0
+
+
+def test_invalid_config_is_rejected_before_building(env):
+    with pytest.raises(ValueError, match="algo.critic_lr"):
+        _learner("ddpg", env, critic_lr=-1e-3)

@@ -1,0 +1,105 @@
+"""The Fig. 4 networks: exact layers, activations, output range, SAC's deterministic mode."""
+
+import pytest
+import torch
+from tensordict import TensorDict
+from torch import nn
+from torchrl.data import Bounded
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+import buv
+from buv.models import FusionCritic, ModelConfig, make_actor, make_critic
+
+torch.set_num_threads(1)
+
+
+def _layers(seq: nn.Sequential) -> list[tuple]:
+    out = []
+    for m in seq:
+        if isinstance(m, nn.Linear):
+            out.append(("Linear", m.in_features, m.out_features))
+        else:
+            out.append((type(m).__name__,))
+    return out
+
+
+FIG4A = [("Linear", 6, 200), ("ReLU6",), ("Linear", 200, 200), ("ReLU6",),
+         ("Linear", 200, 10), ("ReLU",)]
+
+
+@pytest.mark.parametrize("algo", ["ddpg", "td3"])
+def test_deterministic_actor_has_fig4a_layers_and_tanh_output(algo):
+    actor = make_actor(algo)
+    assert _layers(actor.module) == FIG4A + [("Linear", 10, 2), ("Tanh",)]
+
+
+def test_sac_actor_uses_the_same_trunk_with_loc_and_scale_head():
+    actor = make_actor("sac")
+    net = actor.module[0].module  # TensorDictModule(observation -> loc, scale)
+    assert _layers(net[0]) == FIG4A + [("Linear", 10, 4)]
+    assert type(net[1]).__name__ == "NormalParamExtractor"
+
+
+def test_critic_has_fig4b_layers_with_summed_state_and_action_embeddings():
+    critic = make_critic("ddpg")
+    net = critic.module
+    assert isinstance(net, FusionCritic)
+    assert (net.state_embed.in_features, net.state_embed.out_features) == (6, 200)
+    assert (net.action_embed.in_features, net.action_embed.out_features) == (2, 200)
+    assert isinstance(net.fuse_act, nn.ReLU6)
+    assert _layers(net.head) == [("Linear", 200, 200), ("ReLU6",), ("Linear", 200, 10),
+                                 ("ReLU",), ("Linear", 10, 1)]  # linear output, no activation
+    s, a = torch.randn(5, 6), torch.rand(5, 2) * 2 - 1
+    manual = net.head(torch.clamp(net.state_embed(s) + net.action_embed(a), 0, 6))
+    out = critic(TensorDict(observation=s, action=a, batch_size=[5]))["state_action_value"]
+    assert out.shape == (5, 1)
+    torch.testing.assert_close(out, manual)
+
+
+@pytest.mark.parametrize("algo", ["ddpg", "td3", "sac"])
+def test_actor_outputs_stay_in_unit_box_even_for_huge_inputs(algo):
+    torch.manual_seed(0)
+    actor = make_actor(algo)
+    obs = torch.randn(512, 6) * 100
+    for mode in (ExplorationType.RANDOM, ExplorationType.DETERMINISTIC):
+        with set_exploration_type(mode):
+            a = actor(TensorDict(observation=obs, batch_size=[512]))["action"]
+        assert a.shape == (512, 2)
+        assert a.abs().max() <= 1.0
+
+
+def test_sac_deterministic_action_is_tanh_of_loc_and_random_action_samples():
+    torch.manual_seed(0)
+    actor = make_actor("sac")
+    td = TensorDict(observation=torch.randn(64, 6), batch_size=[64])
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        d1 = actor(td.clone())
+        d2 = actor(td.clone())
+    torch.testing.assert_close(d1["action"], d2["action"])
+    torch.testing.assert_close(d1["action"], torch.tanh(d1["loc"]))
+    with set_exploration_type(ExplorationType.RANDOM):
+        r = actor(td.clone())["action"]
+    assert not torch.allclose(r, d1["action"])
+
+
+def test_actor_accepts_the_batched_env_action_spec():
+    env = buv.make_env(4, seed=0)
+    actor = make_actor("td3", action_spec=env.action_spec)
+    assert actor.spec["action"].shape == (2,)
+
+
+def test_actor_rejects_an_action_spec_that_is_not_the_unit_box():
+    with pytest.raises(ValueError, match=r"\[-1, 1\]"):
+        make_actor("ddpg", action_spec=Bounded(low=-2.0, high=2.0, shape=(2,)))
+
+
+def test_unknown_algorithm_is_rejected_with_the_allowed_names():
+    with pytest.raises(ValueError, match=r"algo.name.*ddpg.*td3.*sac"):
+        make_actor("ppo")
+    with pytest.raises(ValueError, match=r"algo.name"):
+        make_critic("ppo")
+
+
+def test_model_config_rejects_empty_hidden_layers():
+    with pytest.raises(ValueError, match="model.actor_hidden"):
+        make_actor("ddpg", ModelConfig(actor_hidden=[]))
