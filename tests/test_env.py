@@ -165,3 +165,9 @@ def test_heading_wraps_and_speeds_stay_physical():
     psi = td["next", "vehicle_pose"][..., 2]
     assert psi.abs().max() <= math.pi + 1e-5
     assert td["next", "vehicle_velocity"][..., 0].abs().max() < 0.2
+
+
+def test_nested_and_dotted_overrides_merge():
+    env = buv.make_env(1, task={"max_steps": 9}, **{"task.lost_time": 0.5, "task.start.mode": "fixed"})
+    ec = env.env_config
+    assert (ec.task.max_steps, ec.task.lost_time, ec.task.start.mode) == (9, 0.5, "fixed")

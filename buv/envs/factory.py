@@ -49,13 +49,24 @@ class EnvConfig:
 
 
 def _dotted_to_nested(overrides: Mapping[str, Any]) -> dict:
+    """``{"task.max_steps": 3, "task": {"lost_time": 1.0}}`` -> one nested dict, deep-merged (a
+    nested value and a dotted sibling under the same section both survive)."""
     nested: dict = {}
-    for key, value in overrides.items():
-        node = nested
-        parts = key.replace("__", ".").split(".")
+
+    def put(node: dict, parts: list[str], value: Any) -> None:
         for p in parts[:-1]:
             node = node.setdefault(p, {})
-        node[parts[-1]] = value
+            if not isinstance(node, dict):
+                raise ValueError(f"override {'.'.join(parts)!r} conflicts with a value at {p!r}")
+        last = parts[-1]
+        if isinstance(value, Mapping):
+            for k, v in value.items():
+                put(node.setdefault(last, {}), str(k).split("."), v)
+        else:
+            node[last] = value
+
+    for key, value in overrides.items():
+        put(nested, key.replace("__", ".").split("."), value)
     return nested
 
 
