@@ -2,7 +2,8 @@
 
 ``python -m buv.bench env``: vehicle-steps per second through TorchRL (``env.rollout`` with the MDP
 transforms and random actions) for several batch sizes, against the gymnasium single-vehicle loop
-measured in the same run. ``--compile`` adds rows with the physics step under ``torch.compile``.
+measured in the same run. ``--compile`` adds rows with the physics step under ``torch.compile``;
+the last rows time the bare simulator (no TorchRL) at the largest N, to show where time goes.
 """
 
 from __future__ import annotations
@@ -23,6 +24,22 @@ def _torchrl_rate(n: int, steps: int, compile_sim: bool) -> tuple[float, float]:
     warm = time.perf_counter() - t0
     t0 = time.perf_counter()
     env.rollout(steps, break_when_any_done=False)
+    return n * steps / (time.perf_counter() - t0), warm
+
+
+def _sim_rate(n: int, steps: int, compile_sim: bool) -> tuple[float, float]:
+    """The simulator alone (no TorchRL): where the env's time goes that is not physics."""
+    from buv.envs.task import TaskConfig
+    from buv.sim import BUVSimulator, SimConfig
+
+    sim = BUVSimulator(SimConfig(compile=compile_sim), TaskConfig().target, n)
+    cmd = torch.rand(n, 2) * 2 - 1
+    t0 = time.perf_counter()
+    sim.step(cmd)
+    warm = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        sim.step(cmd)
     return n * steps / (time.perf_counter() - t0), warm
 
 
@@ -57,6 +74,13 @@ def bench_env(sizes: list[int], budget: int, compile_sizes: list[int]) -> list[d
         steps = max(50, min(2000, budget // n))
         rate, warm = _torchrl_rate(n, steps, True)
         rows.append({"backend": "torchrl compiled", "N": n, "steps": steps, "rate": rate, "warm": warm})
+    if sizes:
+        n = max(sizes)
+        steps = max(50, min(2000, budget // n))
+        for compiled in ([False, True] if n in compile_sizes else [False]):
+            rate, warm = _sim_rate(n, steps, compiled)
+            label = "simulator only, " + ("compiled" if compiled else "eager")
+            rows.append({"backend": label, "N": n, "steps": steps, "rate": rate, "warm": warm})
     return rows
 
 

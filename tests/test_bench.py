@@ -15,8 +15,9 @@ def test_bench_env_prints_the_table_with_ratios():
     lines = [line for line in out.splitlines() if line.startswith("|")]
     assert lines[0].startswith("| backend | N |")
     rows = [line.split("|")[1:-1] for line in lines[2:]]
-    assert [r[0].strip() for r in rows] == ["gymnasium loop", "torchrl eager", "torchrl eager"]
-    assert [int(r[1]) for r in rows] == [1, 1, 8]
+    assert [r[0].strip() for r in rows] == ["gymnasium loop", "torchrl eager", "torchrl eager",
+                                            "simulator only, eager"]
+    assert [int(r[1]) for r in rows] == [1, 1, 8, 8]
     assert float(rows[0][4]) == 1.0
     assert all(float(r[3].replace(",", "")) > 0 for r in rows)
 

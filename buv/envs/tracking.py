@@ -49,6 +49,7 @@ class BUVTrackingEnv(EnvBase):
     """
 
     batch_locked = True
+    CANDIDATES = 8  # random starts drawn per reset vehicle for the in-view rejection
 
     def __init__(self, sim: SimConfig | None = None, task: TaskConfig | None = None,
                  num_envs: int = 1, device: torch.device | str = "cpu", seed: int | None = None,
@@ -119,25 +120,30 @@ class BUVTrackingEnv(EnvBase):
             xy = self._fixed[idx % self._fixed.shape[0]]
             return torch.cat((xy, torch.full((m, 1), st.heading, device=dev)), -1)
 
-        def draw(k: int) -> torch.Tensor:
-            u = torch.rand(k, 3, generator=self.rng, device=dev)
-            return torch.stack((
-                st.x_min + (st.x_max - st.x_min) * u[:, 0],
-                st.y_min + (st.y_max - st.y_min) * u[:, 1],
-                st.heading + st.heading_jitter * (2 * u[:, 2] - 1),
+        # Rejection sampling in one pass: CANDIDATES draws per vehicle, keep the first whose
+        # target is in view (a retry round only for the rare vehicle with none).
+        pose = torch.empty(m, 3, device=dev)
+        todo = torch.arange(m, device=dev)
+        for _ in range(10):
+            k = todo.shape[0]
+            u = torch.rand(k, self.CANDIDATES, 3, generator=self.rng, device=dev)
+            cand = torch.stack((
+                st.x_min + (st.x_max - st.x_min) * u[..., 0],
+                st.y_min + (st.y_max - st.y_min) * u[..., 1],
+                st.heading + st.heading_jitter * (2 * u[..., 2] - 1),
             ), -1)
-
-        pose = draw(m)
-        for _ in range(20):  # rejection over attempts, not vehicles: the target must start in view
-            bad = ~self._sees_origin(pose)
-            if not bad.any():
+            ok = self._sees_origin(cand)
+            first = ok.to(torch.int8).argmax(-1)
+            pose[todo] = cand[torch.arange(k, device=dev), first]
+            todo = todo[~ok.any(-1)]
+            if todo.numel() == 0:
                 break
-            pose = torch.where(bad[:, None], draw(m), pose)
         return pose
 
     def _sees_origin(self, pose: torch.Tensor) -> torch.Tensor:
-        cos, sin = torch.cos(pose[:, 2]), torch.sin(pose[:, 2])
-        dx, dy = -pose[:, 0], -pose[:, 1]
+        """Whether a vehicle at ``pose`` [..., 3] sees the target at the world origin."""
+        cos, sin = torch.cos(pose[..., 2]), torch.sin(pose[..., 2])
+        dx, dy = -pose[..., 0], -pose[..., 1]
         body = torch.stack((cos * dx + sin * dy, -sin * dx + cos * dy), -1)
         return in_view(body, self.sim_cfg.camera)
 
