@@ -1,0 +1,307 @@
+"""``python -m buv.eval``: evaluate a trained checkpoint, the PID supervisor, or both side by side,
+on named scenarios (``buv.experiments.scenarios``), with the Gompertz shaping off, on or both.
+
+    python -m buv.eval                                         # PID on the static scenario (~15 s)
+    python -m buv.eval checkpoint=runs/2025-01-01/12-00-00     # that run's best.pt and the PID
+    python -m buv.eval checkpoint=runs/.../checkpoints/last.pt controller=checkpoint
+    python -m buv.eval scenarios=all gompertz=both episodes=8
+    python -m buv.eval scenarios=[state_disturbance,control_disturbance] checkpoint=...
+    python -m buv.eval eval=table3 checkpoint=...              # a preset of conf/eval/
+
+Writes into its run dir (``runs/eval/<date>/<time>`` unless ``hydra.run.dir=...``):
+``metrics.json`` (per condition and controller: the aggregate metrics and a per-start table),
+``episodes.csv`` (one row per episode), ``summary.md`` (the metrics table) and the PNG plots
+(``fig07_paths_static.png``, ``fig12_body_static.png``, ...). Metric definitions: the docstring of
+``buv.experiments.rollout`` and ``docs/experiments.md``. Runs on CPU, offline.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import logging
+import math
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from buv.control import PIDConfig
+from buv.envs import EnvConfig
+from buv.experiments.rollout import (
+    CheckpointLoadError,
+    Controller,
+    episode_metrics,
+    episode_rows,
+    expand_checkpoints,
+    load_checkpoint_controller,
+    per_start,
+    pid_controller,
+    run_controller,
+    summarize,
+)
+from buv.experiments.scenarios import (
+    ScenarioError,
+    condition_name,
+    flatten_overrides,
+    resolve_scenarios,
+)
+
+log = logging.getLogger("buv.eval")
+
+CONTROLLERS = ("auto", "pid", "checkpoint", "both")
+TABLE_COLUMNS = (("success_rate", "success", "{:.2f}"), ("control_steps", "control steps", "{:.1f}"),
+                 ("cumulative_reward", "cum. reward", "{:.2f}"), ("err_mean_mm", "err mean [mm]", "{:.1f}"),
+                 ("err_p95_mm", "err p95 [mm]", "{:.1f}"), ("in_view_fraction", "in view", "{:.2f}"),
+                 ("lost_episodes", "lost", "{:d}"), ("episodes", "episodes", "{:d}"))
+
+
+class EvalError(ValueError):
+    """A bad evaluation request (the message says what is wrong and what is allowed)."""
+
+
+@dataclass
+class EvalRunConfig:
+    """``python -m buv.eval`` (``conf/eval.yaml``)."""
+
+    num_threads: int = 1  # torch intra-op threads (keep 1 on a busy 2-core box)
+    controller: str = "auto"  # auto (both if a checkpoint is given, else pid) | pid | checkpoint | both
+    checkpoint: Any = None  # a run dir, a .pt file or a sweep dir (all its runs), or a list of them
+    checkpoint_name: str = "best"  # best (checkpoints/best.pt, else last.pt) | last
+    scenarios: Any = field(default_factory=lambda: ["static"])  # names, a list, or all
+    gompertz: Any = False  # false | true | both: eq. 21's deployment shaping on the executed action
+    episodes: int | None = None  # repeats per start (None: the scenario's default)
+    max_steps: int | None = None  # [control steps] episode length (None: the scenario's)
+    seed: int = 0  # env seed: every controller sees the same disturbance draws
+    device: str = "cpu"
+    pid: PIDConfig = field(default_factory=PIDConfig)  # the PID baseline's gains (eq. 17)
+    env: dict[str, Any] = field(default_factory=dict)  # extra env overrides (dotted keys), applied last
+    plots: bool = True  # write the PNGs
+    plot_episode: int = 0  # which episode the fins plot shows
+
+    def gompertz_modes(self) -> list[bool]:
+        g = self.gompertz
+        if isinstance(g, str):
+            low = g.strip().lower()
+            if low == "both":
+                return [False, True]
+            if low in ("true", "on", "1", "yes"):
+                return [True]
+            if low in ("false", "off", "0", "no"):
+                return [False]
+        elif isinstance(g, bool):
+            return [g]
+        raise EvalError(f"gompertz={g!r} is not allowed: gompertz must be false, true or both")
+
+    def validate(self) -> None:
+        if self.controller not in CONTROLLERS:
+            raise EvalError(f"controller={self.controller!r} is not allowed: one of {CONTROLLERS}")
+        if self.checkpoint_name not in ("best", "last"):
+            raise EvalError(f"checkpoint_name={self.checkpoint_name!r} is not allowed: best or last")
+        if self.controller in ("checkpoint", "both") and not self.checkpoint:
+            raise EvalError(f"controller={self.controller} needs checkpoint=<run dir or .pt file>")
+        for key in ("episodes", "max_steps"):
+            v = getattr(self, key)
+            if v is not None and not (isinstance(v, int) and v >= 1):
+                raise EvalError(f"{key}={v!r} is not allowed: {key} must be an integer >= 1 or null")
+        self.gompertz_modes()
+        self.pid.validate()
+
+
+def _clean(v):
+    """JSON-safe: NaN/inf -> None, tensors/paths -> plain values."""
+    if isinstance(v, float):
+        return v if math.isfinite(v) else None
+    if isinstance(v, dict):
+        return {str(k): _clean(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_clean(x) for x in v]
+    if isinstance(v, torch.Tensor):
+        return _clean(v.tolist())
+    if isinstance(v, Path):
+        return str(v)
+    return v
+
+
+def build_controllers(cfg: EvalRunConfig) -> list[Controller]:
+    """The controllers to compare: the checkpoints' actors (in the order given), then the PID."""
+    mode = cfg.controller
+    if mode == "auto":
+        mode = "both" if cfg.checkpoint else "pid"
+    ckpts = []
+    if cfg.checkpoint:
+        ck = cfg.checkpoint
+        paths = expand_checkpoints([str(p) for p in ck] if isinstance(ck, (list, tuple)) else str(ck))
+        ckpts = [load_checkpoint_controller(p, cfg.checkpoint_name, device=cfg.device) for p in paths]
+        seen: dict[str, int] = {}
+        for c in ckpts:  # unique labels
+            k = seen.get(c.label, 0)
+            seen[c.label] = k + 1
+            if k:
+                c.label = f"{c.label}#{k}"
+    out: list[Controller] = []
+    if mode in ("checkpoint", "both"):
+        out.extend(ckpts)
+    if mode in ("pid", "both"):
+        base = ckpts[0].base_env if ckpts else None
+        out.append(pid_controller(cfg.pid, base_env=base))
+    return out
+
+
+def write_csv(path: Path, rows: list[dict]) -> None:
+    cols: list[str] = []
+    for r in rows:
+        cols.extend(k for k in r if k not in cols)
+    with path.open("w", newline="") as f:
+        w = csv.DictWriter(f, cols, restval="")
+        w.writeheader()
+        w.writerows(rows)
+
+
+def markdown_table(conditions: dict) -> str:
+    head = "| condition | controller | " + " | ".join(c[1] for c in TABLE_COLUMNS) + " |"
+    lines = [head, "|" + "---|" * (len(TABLE_COLUMNS) + 2)]
+    for cond, data in conditions.items():
+        for label, res in data["results"].items():
+            cells = []
+            for key, _, fmt in TABLE_COLUMNS:
+                v = res.get(key)
+                cells.append("-" if v is None or (isinstance(v, float) and not math.isfinite(v))
+                             else fmt.format(v))
+            lines.append(f"| {cond} | {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def evaluate(cfg: EvalRunConfig, out_dir: str | Path) -> dict:
+    """Run every (scenario, shaping) condition for every controller; write the outputs into
+    ``out_dir``; return what ``metrics.json`` holds."""
+    torch.set_num_threads(cfg.num_threads)
+    cfg.validate()
+    t0 = time.perf_counter()
+    scenarios = resolve_scenarios(list(cfg.scenarios) if not isinstance(cfg.scenarios, str)
+                                  else cfg.scenarios)
+    controllers = build_controllers(cfg)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    extra = flatten_overrides(dict(cfg.env or {}))
+    rows: list[dict] = []
+    conditions: dict[str, dict] = {}
+    plots: list[str] = []
+    for sc in scenarios:
+        for g in cfg.gompertz_modes():
+            cond = condition_name(sc, g)
+            repeats = cfg.episodes or sc.repeats
+            runs, results, starts = {}, {}, {}
+            env_cfg0: EnvConfig | None = None
+            for ctl in controllers:
+                try:
+                    env_cfg = sc.env_config(ctl.base_env, gompertz=g, max_steps=cfg.max_steps,
+                                            extra=extra)
+                except ValueError as err:
+                    raise EvalError(f"scenario {sc.name}: {err}") from err
+                env_cfg0 = env_cfg0 or env_cfg
+                n = len(env_cfg.task.start.fixed_mm) * repeats  # vehicle i -> start i % len
+                ep = run_controller(ctl, env_cfg, n, cfg.seed, cfg.device)
+                m = episode_metrics(ep)
+                runs[ctl.label] = ep
+                starts[ctl.label] = per_start(ep, m)
+                results[ctl.label] = {**summarize(m), "per_start": starts[ctl.label]}
+                rows.extend(episode_rows(ep, m, controller=ctl.label, scenario=sc.name, gompertz=g,
+                                         condition=cond, seed=cfg.seed))
+            conditions[cond] = {"scenario": sc.name, "gompertz": g, "description": sc.description,
+                                "episodes": n, "max_steps": cfg.max_steps or sc.max_steps,
+                                "env_overrides": sc.env_overrides(g, cfg.max_steps) | extra,
+                                "results": results}
+            if cfg.plots:
+                from buv.experiments.plots import plot_condition
+
+                assert env_cfg0 is not None
+                files = plot_condition(runs, sc, cond, out_dir, starts, cfg.plot_episode,
+                                       env_cfg0.task.tolerance_mm,
+                                       tuple(env_cfg0.task.workspace_center_mm))
+                plots.extend(p.name for p in files)
+            log.info("%s: %s", cond, ", ".join(
+                f"{k} success {v['success_rate']:.2f} steps {v['control_steps']} "
+                f"reward {v['cumulative_reward']:.1f}" for k, v in results.items()))
+    summary = {
+        "config": _clean(_config_dict(cfg)),
+        "controllers": {c.label: _clean({"kind": c.kind, **c.info}) for c in controllers},
+        "conditions": _clean(conditions),
+        "plots": plots,
+        "wall_time_s": round(time.perf_counter() - t0, 3),
+    }
+    (out_dir / "metrics.json").write_text(json.dumps(summary, indent=2, allow_nan=False))
+    write_csv(out_dir / "episodes.csv", rows)
+    table = markdown_table(summary["conditions"])
+    (out_dir / "summary.md").write_text(
+        "# buv.eval\n\nMetric definitions: docs/experiments.md. Control steps: mean over reached "
+        "episodes; tracking error: over the steps from the first reach on, pooled.\n\n"
+        + table + "\n")
+    log.info("wrote %s (metrics.json, episodes.csv, summary.md, %d plots)\n%s", out_dir,
+             len(plots), table)
+    return summary
+
+
+def _config_dict(cfg: EvalRunConfig) -> dict:
+    d = asdict(cfg)
+    for k in ("checkpoint", "scenarios", "gompertz", "env"):
+        v = getattr(cfg, k)
+        if type(v).__name__ in ("ListConfig", "DictConfig"):
+            from omegaconf import OmegaConf
+
+            d[k] = OmegaConf.to_container(v, resolve=True)
+    return d
+
+
+def load_eval_config(cfg) -> EvalRunConfig:
+    """Hydra's composed config (or a mapping) -> ``EvalRunConfig`` (unknown keys fail)."""
+    from omegaconf import DictConfig, OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+
+    schema = OmegaConf.structured(EvalRunConfig)
+    node = cfg if isinstance(cfg, DictConfig) else OmegaConf.create(dict(cfg or {}))
+    if "hydra" in node:
+        node = OmegaConf.masked_copy(node, [k for k in node.keys() if k != "hydra"])
+    try:
+        out = OmegaConf.to_object(OmegaConf.merge(schema, node))
+    except OmegaConfBaseException as err:
+        raise EvalError(str(err).splitlines()[0]) from err
+    for k in ("checkpoint", "scenarios", "gompertz", "env"):
+        v = getattr(out, k)
+        if type(v).__name__ in ("ListConfig", "DictConfig"):
+            setattr(out, k, OmegaConf.to_container(v, resolve=True))
+    return out
+
+
+def _register() -> None:
+    from hydra.core.config_store import ConfigStore
+
+    ConfigStore.instance().store(name="eval_schema", node=EvalRunConfig)
+
+
+def _hydra_main():
+    import hydra
+    from hydra.core.hydra_config import HydraConfig
+    from omegaconf import DictConfig
+
+    _register()
+
+    @hydra.main(version_base="1.3", config_path="../conf", config_name="eval")
+    def main(cfg: DictConfig) -> None:
+        torch.set_num_threads(int(cfg.get("num_threads", 1)))
+        try:
+            evaluate(load_eval_config(cfg), HydraConfig.get().runtime.output_dir)
+        except (EvalError, ScenarioError, CheckpointLoadError) as err:
+            log.error("eval error: %s", err)
+            raise SystemExit(f"eval error: {err}") from None
+
+    return main
+
+
+if __name__ == "__main__":
+    torch.set_num_threads(1)
+    sys.argv = list(sys.argv)
+    _hydra_main()()

@@ -1,0 +1,191 @@
+"""Where the numbers go: a TorchRL logger (wandb offline by default, csv, tensorboard or none), a
+``metrics.csv`` that is always written in the run dir, and a tqdm bar with live reward and success.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+import math
+import os
+import time
+from collections.abc import Mapping
+from pathlib import Path
+
+import torch
+from tensordict import TensorDictBase
+from tqdm.auto import tqdm
+
+LOGGER_BACKENDS = ("wandb", "csv", "tensorboard", "none")
+WANDB_MODES = ("offline", "online", "disabled")
+
+
+def run_name(prefix: str, config: Mapping, run_dir: str | os.PathLike) -> str:
+    """``<prefix>-<digest>``, the digest of the config (less the logger and resume keys) and the
+    absolute run dir: the same run always gets the same name, two run dirs never share one. The
+    loop saves it in the checkpoint, so a resumed run logs to the same wandb run (the name is the
+    wandb id). Only [A-Za-z0-9_-], at most 63 characters, as wandb ids require."""
+    keep = {k: v for k, v in config.items() if k not in ("logger", "resume")}
+    blob = json.dumps(keep, sort_keys=True, default=str) + str(Path(run_dir).resolve())
+    digest = hashlib.sha1(blob.encode()).hexdigest()[:8]
+    safe = "".join(c if c.isalnum() or c in "-_" else "_" for c in prefix)
+    return f"{safe[:54]}-{digest}"
+
+
+class MetricsCSV:
+    """Wide CSV, one row per ``write``; a new metric name widens the header (the file is rewritten,
+    which happens only the first few times). Appends across resumes."""
+
+    def __init__(self, path: str | os.PathLike):
+        self.path = Path(path)
+        self.columns: list[str] = []
+        if self.path.is_file():
+            with self.path.open(newline="") as f:
+                self.columns = next(csv.reader(f), [])
+
+    def write(self, row: Mapping[str, float]) -> None:
+        new = [k for k in row if k not in self.columns]
+        if new:
+            old_rows = []
+            if self.path.is_file():
+                with self.path.open(newline="") as f:
+                    old_rows = list(csv.DictReader(f))
+            self.columns += new
+            tmp = self.path.with_suffix(".csv.tmp")
+            with tmp.open("w", newline="") as f:
+                w = csv.DictWriter(f, self.columns)
+                w.writeheader()
+                w.writerows(old_rows)
+            os.replace(tmp, self.path)
+        with self.path.open("a", newline="") as f:
+            csv.DictWriter(f, self.columns).writerow({k: _fmt(v) for k, v in row.items()})
+
+
+def _fmt(v) -> str:
+    if isinstance(v, float):
+        return "nan" if math.isnan(v) else f"{v:.6g}"
+    return str(v)
+
+
+class RunLogger:
+    """Fans a dict of scalars out to the TorchRL logger and ``metrics.csv`` and shows the bar."""
+
+    def __init__(self, backend, csv_file: MetricsCSV, bar: tqdm | None, step_key: str = "frames"):
+        self.backend, self.csv, self.bar, self.step_key = backend, csv_file, bar, step_key
+
+    def log(self, metrics: Mapping[str, float], step: int) -> None:
+        row = {self.step_key: int(step), **{k: float(v) for k, v in metrics.items()}}
+        self.csv.write(row)
+        if self.backend is not None:
+            for k, v in row.items():
+                if k != self.step_key and math.isfinite(v):
+                    self.backend.log_scalar(k, v, step=int(step))
+
+    def progress(self, frames: int, **postfix: float) -> None:
+        if self.bar is not None:
+            self.bar.update(frames - self.bar.n)
+            self.bar.set_postfix({k: f"{v:.3g}" for k, v in postfix.items()}, refresh=False)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+        exp = getattr(self.backend, "experiment", None)
+        if exp is not None and hasattr(exp, "finish"):  # wandb run
+            exp.finish()
+
+
+class MetricWindow:
+    """Accumulates the training figures between two log rows: the episodes that finished in each
+    batch (reward, success, control steps, hold, lost), the fraction of supervised actions, the
+    learner's metrics and priority statistics of each update, throughput. Kept as tensors: one
+    host transfer per row, none in the hot loop."""
+
+    def __init__(self):
+        self.postfix: dict[str, float] = {}
+        self._reset()
+
+    def _reset(self):
+        self.episodes: list[torch.Tensor] = []  # rows of [reward, success, reached, steps, hold, lost]
+        self.supervised: list[torch.Tensor] = []
+        self.updates: list[TensorDictBase] = []
+        self.priority: list[torch.Tensor] = []
+        self.frames = 0
+        self.t0 = time.perf_counter()
+
+    def add_batch(self, batch: TensorDictBase, hold_min: float) -> None:
+        nxt = batch["next"]
+        done = nxt["done"].squeeze(-1)
+        reached = nxt["reached"].squeeze(-1)[done].float()
+        first = nxt["steps_to_reach"].squeeze(-1)[done].float()
+        remaining = (nxt["step_count"].squeeze(-1)[done].float() - first + 1).clamp_min(1)
+        hold = torch.where(reached > 0, nxt["steps_in_tolerance"].squeeze(-1)[done] / remaining,
+                           torch.zeros_like(remaining))
+        lost = nxt["terminated"].squeeze(-1)[done].float()
+        success = reached * (hold >= hold_min).float() * (1 - lost)
+        steps = torch.where(reached > 0, first, torch.full_like(first, float("nan")))
+        self.episodes.append(torch.stack((nxt["episode_reward"].squeeze(-1)[done], success,
+                                          reached, steps, hold, lost), -1))
+        self.supervised.append(batch["supervised"].float().mean())
+        self.frames += batch.numel()
+
+    def add_update(self, metrics: TensorDictBase, sample: TensorDictBase) -> None:
+        self.updates.append(metrics)
+        td = sample["td_error"]
+        w = sample.get("priority_weight", None)
+        self.priority.append(torch.stack((td.max(), td.median(),
+                                          w.min() if w is not None else td.new_tensor(1.0))))
+
+    def flush(self, schedules, counters: dict, num_updates: int) -> dict[str, float]:
+        dt = max(time.perf_counter() - self.t0, 1e-9)
+        out: dict[str, float] = {}
+        ep = torch.cat(self.episodes) if self.episodes else torch.zeros(0, 6)
+        if ep.shape[0]:
+            m = ep.nanmean(0).tolist()
+            out.update({"train/episode_reward": m[0], "train/success_rate": m[1],
+                        "train/reach_rate": m[2], "train/control_steps": m[3],
+                        "train/hold_fraction": m[4], "train/lost_rate": m[5],
+                        "train/episodes": float(ep.shape[0])})
+        if self.supervised:
+            out["train/supervised_fraction"] = torch.stack(self.supervised).mean().item()
+        out.update({f"schedule/{k}": float(v) for k, v in schedules.metrics().items()})
+        if self.updates:
+            stacked = torch.stack(self.updates)
+            for k, v in stacked.items():
+                out[f"loss/{k}"] = float(v.float().nanmean()) if v.numel() else float("nan")
+            pr = torch.stack(self.priority).float()
+            out.update({"priority/td_error_max": float(pr[:, 0].max()),
+                        "priority/td_error_median": float(pr[:, 1].mean()),
+                        "priority/weight_min": float(pr[:, 2].min())})
+        out.update({"perf/frames_per_s": self.frames / dt, "perf/updates_per_s": len(self.updates) / dt,
+                    "perf/updates": float(num_updates), "perf/wall_time": counters["wall_time"],
+                    "perf/episodes": float(counters["episodes"])})
+        self.postfix = {k.split("/")[1]: out[k] for k in
+                        ("train/episode_reward", "train/success_rate", "schedule/pro_t") if k in out}
+        self._reset()
+        return out
+
+
+def make_logger(cfg, run_dir: str | os.PathLike, name: str, config: Mapping | None = None,
+                total_frames: int = 0, initial_frames: int = 0) -> RunLogger:
+    """``cfg``: a ``LoggerConfig``. wandb writes under ``<run_dir>/wandb`` with ``name`` as both
+    its run name and id (``resume='allow'``: a resumed run appends to the same wandb run)."""
+    from torchrl.record.loggers import get_logger
+
+    run_dir = Path(run_dir)
+    backend = None
+    if cfg.backend == "wandb":
+        os.environ.setdefault("WANDB_SILENT", "true")
+        backend = get_logger("wandb", logger_name=str(run_dir), experiment_name=name,
+                             wandb_kwargs={"offline": cfg.mode == "offline", "mode": cfg.mode,
+                                           "id": name, "project": cfg.project,
+                                           "entity": cfg.entity, "config": dict(config or {}),
+                                           "log_env_packages": False})
+    elif cfg.backend in ("csv", "tensorboard"):
+        backend = get_logger(cfg.backend, logger_name=str(run_dir / cfg.backend),
+                             experiment_name=name)
+    bar = None
+    if cfg.progress_bar:
+        bar = tqdm(total=total_frames, initial=initial_frames, unit="frame", dynamic_ncols=True,
+                   mininterval=1.0, smoothing=0.1)
+    return RunLogger(backend, MetricsCSV(run_dir / "metrics.csv"), bar)

@@ -1,0 +1,3 @@
+# Fig. 7 baseline: TanhNormal actor, twin critics, tuned entropy temperature.
+name: sac
+num_qvalue_nets: 2

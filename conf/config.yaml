@@ -1,0 +1,43 @@
+# python -m buv.train [group=option ...] [key=value ...]
+# The default: DDPG + PID supervision + prioritized replay + periodic targets on the static task,
+# sized to finish in under 10 minutes on 2 CPU cores. Schema and per-key docs: buv/config.py.
+defaults:
+  - train_schema          # buv.config.TrainConfig: types every key below
+  - _self_
+  - algo: ddpg            # ddpg | td3 | sac
+  - supervision: pid      # pid | none
+  - replay: prioritized   # prioritized | uniform
+  - exploration: decay    # decay | none
+  - target_update: periodic  # periodic | soft
+  - task: static          # static | line | random_walk   (-> env.task)
+  - disturbance: none     # none | state | control | push (-> env.disturbance)
+  - logger: wandb         # wandb (offline) | csv | tensorboard | none
+  - sim: default          # the plant (-> env.sim)
+  - experiment: null      # method1 .. method5 (Table I), paper
+  - override hydra/launcher: joblib
+
+num_threads: 1       # torch threads, set first (more on a busy 2-core box: MKL ~1000x slower)
+seed: 0
+total_frames: 180000 # [frames] = vehicle control steps; ~5-9 min on 2 busy CPU cores
+num_envs: 16         # vehicles simulated together
+device: cpu
+
+# Tuned for the default run (see buv/config.py for every key and its default):
+algo:
+  gamma: 0.98        # eq. 8; a longer horizon than 0.95 values reaching tolerance sooner
+env:
+  reward:
+    lost_penalty: -50.0  # ~ -1/(1 - gamma): losing the target must not pay
+eval:
+  interval_frames: 5000  # K: evaluate the deterministic policy every K frames; best.pt kept
+
+hydra:
+  run:
+    dir: runs/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  sweep:
+    dir: runs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra.job.num}
+  job:
+    chdir: false
+  launcher:
+    n_jobs: 2

@@ -1,0 +1,4 @@
+# @package env.disturbance
+state: {enabled: false}
+control: {enabled: false}
+push: {enabled: false}

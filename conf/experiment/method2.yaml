@@ -1,0 +1,8 @@
+# @package _global_
+# Table I, method 2: prioritized replay (eq. 16) + decaying exploration noise (eq. 20).
+defaults:
+  - override /algo: ddpg
+  - override /replay: prioritized
+  - override /exploration: decay
+  - override /target_update: soft
+  - override /supervision: none

@@ -1,0 +1,8 @@
+# @package _global_
+# Table I, method 5: prioritized replay + periodic target updates + supervision, no noise.
+defaults:
+  - override /algo: ddpg
+  - override /replay: prioritized
+  - override /exploration: none
+  - override /target_update: periodic
+  - override /supervision: pid

@@ -1,0 +1,2 @@
+# Eq. 16: priority = |TD error|, TorchRL's proportional prioritized buffer.
+kind: prioritized

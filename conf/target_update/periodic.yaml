@@ -1,0 +1,2 @@
+# Eq. 19: target actor soft-updated every FA updates, target critic every FQ (FQ < FA).
+kind: periodic

@@ -1,0 +1,4 @@
+# @package env.task
+# Section VII-A: the target stays at the world origin.
+target:
+  kind: static

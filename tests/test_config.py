@@ -1,0 +1,174 @@
+"""The typed training config: Hydra composition of conf/, the schema's checks, the presets."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import yaml
+from hydra import compose, initialize_config_dir
+from hydra.errors import ConfigCompositionException, MissingConfigException
+from omegaconf import OmegaConf
+
+from buv.config import ConfigError, TrainConfig, load_config, to_container
+from buv.sim.params import SimConfig
+
+CONF = Path(__file__).resolve().parents[1] / "conf"
+
+GROUPS = {
+    "algo": ["ddpg", "td3", "sac"],
+    "supervision": ["pid", "none"],
+    "replay": ["prioritized", "uniform"],
+    "exploration": ["decay", "none"],
+    "target_update": ["periodic", "soft"],
+    "task": ["static", "line", "random_walk"],
+    "disturbance": ["none", "state", "control", "push"],
+    "logger": ["wandb", "csv", "tensorboard", "none"],
+    "sim": ["default"],
+    "experiment": ["method1", "method2", "method3", "method4", "method5", "paper"],
+}
+
+
+def composed(*overrides: str) -> TrainConfig:
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        return load_config(compose(config_name="config", overrides=list(overrides)))
+
+
+def test_every_group_has_exactly_the_documented_options():
+    for group, options in GROUPS.items():
+        found = sorted(p.stem for p in (CONF / group).glob("*.yaml"))
+        assert found == sorted(options), group
+
+
+def test_sim_default_yaml_equals_simconfig_defaults():
+    text = (CONF / "sim" / "default.yaml").read_text()
+    assert text.startswith("# @package env.sim")
+    assert yaml.safe_load(text) == OmegaConf.to_container(OmegaConf.structured(SimConfig()))
+
+
+def test_default_config_is_ddpg_pid_prioritized_periodic_static():
+    cfg = composed()
+    assert cfg.algo.name == "ddpg"
+    assert cfg.supervision.enabled and cfg.init_policy == "pid" and cfg.needs_pid
+    assert cfg.replay.kind == "prioritized"
+    assert cfg.exploration.kind == "decay"
+    assert cfg.target_update.kind == "periodic"
+    assert cfg.env.task.target.kind == "static"
+    assert cfg.logger.backend == "wandb" and cfg.logger.mode == "offline"
+    assert cfg.num_threads == 1 and cfg.device == "cpu"
+    assert all(not d.enabled for d in (cfg.env.disturbance.state, cfg.env.disturbance.control,
+                                       cfg.env.disturbance.push))
+    assert cfg.env.sim == SimConfig()
+
+
+@pytest.mark.parametrize("group,option", [(g, o) for g, opts in GROUPS.items() for o in opts])
+def test_every_group_option_composes_into_a_valid_config(group, option):
+    cfg = composed(f"{group}={option}")
+    assert isinstance(cfg, TrainConfig)
+
+
+def test_env_groups_land_in_the_env_sections():
+    cfg = composed("task=random_walk", "disturbance=push")
+    assert cfg.env.task.target.kind == "random_walk"
+    assert cfg.env.disturbance.push.enabled and not cfg.env.disturbance.state.enabled
+    cfg = composed("disturbance=state")
+    assert cfg.env.disturbance.state.enabled and cfg.env.disturbance.state.std_mm == 50.0
+
+
+def test_supervision_none_warms_up_with_random_actions_and_needs_no_pid():
+    cfg = composed("supervision=none")
+    assert not cfg.supervision.enabled and cfg.init_policy == "random" and not cfg.needs_pid
+    cfg = composed("supervision=none", "collector.init_policy=pid")
+    assert cfg.needs_pid
+
+
+def test_paper_preset_has_the_papers_training_settings():
+    cfg = composed("experiment=paper")
+    assert cfg.total_frames == 2000 * 600 and cfg.env.task.max_steps == 600
+    assert cfg.replay.size == 10_000 and cfg.algo.batch_size == 32
+    assert cfg.algo.actor_lr == cfg.algo.critic_lr == 1e-3 and cfg.algo.gamma == 0.9
+    assert cfg.supervision.decay == cfg.exploration.decay == 0.999
+    assert cfg.supervision.floor == cfg.exploration.floor == 0.01
+    assert cfg.updates_per_batch == cfg.collector.frames_per_batch  # one update per step
+
+
+@pytest.mark.parametrize("method,per,noise,periodic,supervised", [
+    ("method1", False, False, False, False),
+    ("method2", True, True, False, False),
+    ("method3", False, False, True, False),
+    ("method4", True, True, True, True),
+    ("method5", True, False, True, True),
+])
+def test_table1_methods_switch_the_four_tricks(method, per, noise, periodic, supervised):
+    cfg = composed(f"experiment={method}")
+    assert cfg.algo.name == "ddpg"
+    assert (cfg.replay.kind == "prioritized") is per
+    assert (cfg.exploration.kind == "decay") is noise
+    assert (cfg.target_update.kind == "periodic") is periodic
+    assert cfg.supervision.enabled is supervised
+
+
+def test_command_line_overrides_beat_the_preset():
+    cfg = composed("experiment=paper", "algo.batch_size=64", "num_envs=2",
+                   "collector.frames_per_batch=600")
+    assert cfg.algo.batch_size == 64 and cfg.num_envs == 2
+
+
+# --- errors name the key, before anything is built ------------------------------------------------
+@pytest.mark.parametrize("override,key", [
+    ("algo.name=foo", "algo.name"),
+    ("algo.actor_lr=-0.001", "algo.actor_lr"),
+    ("algo.critic_lr=0", "algo.critic_lr"),
+    ("algo.gamma=1.5", "algo.gamma"),
+    ("target_update.tau=0", "target_update.tau"),
+    ("target_update.fa=0", "target_update.fa"),
+    ("replay.size=0", "replay.size"),
+    ("supervision.pro0=2", "supervision.pro0"),
+    ("exploration.c0=-1", "exploration.c0"),
+    ("pid.p_r=-4", "pid.p_r"),
+    ("env.task.max_steps=0", "env.task.max_steps"),
+    ("env.sim.control_dt=0.07", "env.sim.control_dt"),
+    ("num_envs=0", "num_envs"),
+    ("total_frames=-5", "total_frames"),
+    ("collector.frames_per_batch=100", "collector.frames_per_batch"),  # not a multiple of 16
+    ("collector.init_policy=expert", "collector.init_policy"),
+    ("collector.utd_ratio=0", "collector.utd_ratio"),
+    ("logger.backend=mlflow", "logger.backend"),
+    ("logger.mode=sometimes", "logger.mode"),
+    ("device=gpu", "device"),
+    ("eval.hold_min=1.5", "eval.hold_min"),
+])
+def test_bad_value_fails_with_a_message_naming_the_key(override, key):
+    with pytest.raises(ConfigError) as err:
+        composed(override)
+    assert str(err.value).startswith(key + "="), str(err.value)
+
+
+@pytest.mark.parametrize("override,key", [
+    ("algo.actor_lr=fast", "algo.actor_lr"),
+    ("num_envs=1.5", "num_envs"),
+    ("algo.no_such_key=1", "algo.no_such_key"),
+    ("env.task.max_steps=many", "env.task.max_steps"),
+])
+def test_wrong_type_or_unknown_key_fails_while_composing_naming_the_key(override, key):
+    with pytest.raises(ConfigCompositionException) as err:
+        composed(override)
+    assert key in f"{err.value} {err.value.__cause__}"
+
+
+def test_unknown_algorithm_group_option_lists_the_available_ones():
+    with pytest.raises(MissingConfigException) as err:
+        composed("algo=ppo")
+    assert "ddpg" in str(err.value) and "sac" in str(err.value)
+
+
+def test_load_config_works_without_hydra_and_checks_the_same_things():
+    cfg = load_config({"algo": {"name": "td3"}, "total_frames": 1000, "env": {"task": {"max_steps": 50}}})
+    assert cfg.algo.name == "td3" and cfg.env.task.max_steps == 50
+    assert load_config(None) == TrainConfig()
+    assert load_config(cfg) == cfg
+    with pytest.raises(ConfigError, match="algo.actor_lr"):
+        load_config({"algo": {"actor_lr": "x"}})
+    with pytest.raises(ConfigError, match="nope"):
+        load_config({"nope": 1})
+    assert to_container(cfg)["algo"]["name"] == "td3"

@@ -1,0 +1,324 @@
+"""``python -m buv.eval`` and ``buv.experiments``: scenarios, the batched rollout, the metrics, the
+plots, checkpoint loading (on a tiny sweep made by the real ``python -m buv.train``) and errors."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from buv.control import PIDConfig
+from buv.eval import EvalError, EvalRunConfig, evaluate, load_eval_config
+from buv.experiments import (
+    SCENARIOS,
+    CheckpointLoadError,
+    ScenarioError,
+    episode_metrics,
+    get_scenario,
+    load_checkpoint_controller,
+    pid_controller,
+    resolve_scenarios,
+    run_controller,
+    summarize,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+TINY_SWEEP_ARGS = [
+    "-m", "hydra.launcher.n_jobs=1", "seed=0,1", "supervision=pid,none", "total_frames=512",
+    "num_envs=4", "collector.frames_per_batch=128", "collector.init_frames=128",
+    "eval.interval_frames=128", "algo.batch_size=32", "logger=none", "logger.progress_bar=false",
+    "checkpoint.interval_frames=256",
+]
+
+
+def _env() -> dict:
+    env = dict(os.environ)
+    env.update(OMP_NUM_THREADS="1", MKL_NUM_THREADS="1", WANDB_MODE="disabled",
+               HYDRA_FULL_ERROR="1")
+    return env
+
+
+def make_tiny_sweep(base: Path) -> Path:
+    """A 2 x 2 sweep (seed 0, 1 x supervision pid, none; 512 frames each) made by the real train
+    command, built once per test session under ``base`` (shared with tests/test_report.py)."""
+    sweep = base / "tiny_sweep"
+    done = sweep / ".complete"
+    if done.is_file():
+        return sweep
+    cmd = [sys.executable, "-m", "buv.train", *TINY_SWEEP_ARGS, f"hydra.sweep.dir={sweep}"]
+    proc = subprocess.run(cmd, cwd=base, env=_env(), capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    done.write_text("ok")
+    return sweep
+
+
+@pytest.fixture(scope="session")
+def tiny_sweep(tmp_path_factory) -> Path:
+    return make_tiny_sweep(tmp_path_factory.getbasetemp())
+
+
+def _check_png(path: Path) -> None:
+    import matplotlib.image as mpimg
+
+    assert path.is_file(), path
+    data = path.read_bytes()
+    assert len(data) > 0 and data[:8] == PNG_SIGNATURE, path
+    img = mpimg.imread(path)
+    assert img.ndim == 3 and img.shape[0] > 50 and img.shape[1] > 50, (path, img.shape)
+
+
+# --- scenarios -------------------------------------------------------------------------------------
+def test_registry_builds_every_scenario():
+    for sc in SCENARIOS.values():
+        for g in (False, True):
+            ec = sc.env_config(None, gompertz=g)
+            assert ec.task.start.mode == "fixed"
+            assert ec.task.start.fixed_mm == [list(p) for p in sc.starts_mm]
+            assert ec.shaping.gompertz is g
+            assert ec.task.max_steps == sc.max_steps
+    assert get_scenario("perturbed").env_config().sim.randomization.enabled
+    sd = get_scenario("state_disturbance").env_config()
+    assert sd.disturbance.state.enabled and sd.disturbance.state.std_mm == 50.0
+    assert not sd.disturbance.control.enabled and not sd.disturbance.push.enabled
+    assert get_scenario("control_disturbance").env_config().disturbance.control.enabled
+    assert get_scenario("push").env_config().disturbance.push.enabled
+    assert get_scenario("line").env_config().task.target.kind == "line"
+    assert get_scenario("random_walk").env_config().task.target.kind == "random_walk"
+    assert [s.name for s in resolve_scenarios("all")] == list(SCENARIOS)
+    assert [s.name for s in resolve_scenarios("static,push")] == ["static", "push"]
+
+
+def test_scenario_clears_the_base_configs_disturbances():
+    from buv.envs import env_config
+
+    base = env_config(**{"disturbance.push.enabled": True, "task.target.kind": "line"})
+    ec = get_scenario("static").env_config(base)
+    assert not ec.disturbance.push.enabled and ec.task.target.kind == "static"
+
+
+def test_unknown_scenario_lists_the_known_ones():
+    with pytest.raises(ScenarioError) as err:
+        resolve_scenarios(["static", "nope"])
+    msg = str(err.value)
+    assert "'nope'" in msg
+    for name in SCENARIOS:
+        assert name in msg
+
+
+# --- rollout and metrics ------------------------------------------------------------------------
+def test_pid_static_matches_the_training_evaluation():
+    """The eval's batched rollout gives the training loop's figures for the same policy and starts."""
+    from buv.training.evaluate import run_episodes
+
+    sc = get_scenario("static")
+    ec = sc.env_config(None)
+    ep = run_controller(pid_controller(), ec, 4, seed=0)
+    m = episode_metrics(ep)
+    pid = pid_controller().build(ec)[0]
+    env = __import__("buv").make_env(4, cfg=ec, seed=0, transforms=[pid.make_primer()])
+    stats = run_episodes(env, pid)
+    assert torch.equal(m["reached"], stats.reached)
+    assert torch.equal(m["control_steps"][m["reached"]].long(), stats.control_steps[stats.reached])
+    torch.testing.assert_close(m["cumulative_reward"], stats.reward)
+    assert m["success"].all() and not m["lost"].any()
+
+
+def test_tracking_error_by_hand():
+    sc = get_scenario("static")
+    ep = run_controller(pid_controller(), sc.env_config(None, max_steps=80), 4, seed=0)
+    m = episode_metrics(ep)
+    t = ep.traj
+    # without a state disturbance the observed target is the true one
+    torch.testing.assert_close(ep.true_target_body(), t["target_body"][..., :2], atol=1e-5, rtol=0)
+    for i in range(4):
+        pose = t["vehicle_pose"][i].double().numpy()
+        tw = t["target_world"][i].double().numpy()
+        d = tw - pose[:, :2]
+        c, s = np.cos(pose[:, 2]), np.sin(pose[:, 2])
+        body = np.stack((c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]), -1)
+        err = np.linalg.norm(body - np.array([0.4, 0.0]), axis=-1) * 1000
+        first = int(m["control_steps"][i])
+        steps = t["step_count"][i].squeeze(-1).numpy()
+        settled = err[steps >= first]
+        assert m["err_mean_mm"][i].item() == pytest.approx(settled.mean(), rel=1e-4)
+        assert m["err_p95_mm"][i].item() == pytest.approx(np.quantile(settled, 0.95), rel=1e-4)
+        assert settled.mean() < 15.0  # the PID settles inside the 1.5 cm tolerance
+    s = summarize(m)
+    pooled = np.concatenate([m["_err_settled"][i][~torch.isnan(m["_err_settled"][i])].numpy()
+                             for i in range(4)])
+    assert s["err_mean_mm"] == pytest.approx(pooled.mean(), rel=1e-4)
+    assert s["episodes"] == 4 and s["success_rate"] == 1.0 and s["lost_episodes"] == 0
+
+
+def test_disturbances_are_common_random_numbers_and_flagged():
+    """Every controller sees the same disturbance events (same seed), and the flags are recorded."""
+    sc = get_scenario("state_disturbance")
+    ec = sc.env_config(None, max_steps=60)
+    weak = pid_controller(PIDConfig(p_r=1.0, d_r=1.0, p_x=5.0, d_x=5.0), label="weak")
+    a = run_controller(pid_controller(), ec, 8, seed=3)
+    b = run_controller(weak, ec, 8, seed=3)
+    fa, fb = a.traj["state_disturbance_active"], b.traj["state_disturbance_active"]
+    n = min(fa.shape[1], fb.shape[1])
+    assert fa.any()
+    assert torch.equal(fa[:, :n], fb[:, :n])
+    ma = episode_metrics(a)
+    assert (ma["state_disturbance_steps"] > 0).any()
+    # the metric's error uses the true target, not the noisy observation
+    assert (a.true_target_body() - a.traj["target_body"][..., :2]).abs().max() > 0.01
+
+
+def test_gompertz_shapes_the_executed_frequencies():
+    sc = get_scenario("static")
+    ep = run_controller(pid_controller(), sc.env_config(None, gompertz=True, max_steps=40), 4, 0)
+    exe = ep.traj["fin_command"]
+    raw = ep.traj["action"]
+    assert torch.allclose(exe * 10, (exe * 10).round(), atol=1e-4)  # 0.1 precision
+    assert exe.abs().max() <= 0.6 + 1e-6 and raw.abs().max() > 0.6
+    assert not torch.allclose(exe, raw.clamp(-1, 1))
+
+
+def test_perturbed_parameters_change_the_outcome():
+    sc = get_scenario("perturbed")
+    ep = run_controller(pid_controller(), sc.env_config(None, max_steps=60), 8, seed=0)
+    r = episode_metrics(ep)["cumulative_reward"]
+    assert r[0] != r[4]  # same start, different vehicle parameters
+
+
+# --- the evaluate() entry point --------------------------------------------------------------------
+def test_evaluate_pid_writes_metrics_csv_and_plots(tmp_path):
+    cfg = EvalRunConfig(controller="pid", scenarios=["static", "control_disturbance"],
+                        gompertz="both", episodes=2, max_steps=60)
+    res = evaluate(cfg, tmp_path)
+    data = json.loads((tmp_path / "metrics.json").read_text())
+    assert data == json.loads(json.dumps(res))
+    assert set(data["conditions"]) == {"static", "static-gompertz", "control_disturbance",
+                                       "control_disturbance-gompertz"}
+    static = data["conditions"]["static"]["results"]["pid"]
+    for key in ("success_rate", "control_steps", "cumulative_reward", "err_mean_mm", "err_p95_mm",
+                "in_view_fraction", "lost_episodes", "per_start"):
+        assert key in static
+    assert len(static["per_start"]) == 4
+    with (tmp_path / "episodes.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 2 * (4 * 2 + 2 * 2)  # per shaping: static 4 starts x 2, control 2 x 2
+    assert {"controller", "scenario", "gompertz", "success", "control_steps", "cumulative_reward",
+            "err_mean_mm", "err_p95_mm", "in_view_fraction", "lost", "start_x_mm"} <= set(rows[0])
+    assert "control_disturbance_steps" in rows[-1]
+    names = {p.name for p in tmp_path.glob("*.png")}
+    assert set(data["plots"]) == names
+    for expected in ("fig07_paths_static.png", "fig12_body_static.png", "fig13-14_fins_static.png",
+                     "fig15_reward_static.png", "fig09_paths_control_disturbance-gompertz.png",
+                     "fig07cd_cost_steps_static.png"):
+        assert expected in names
+    for p in tmp_path.glob("*.png"):
+        _check_png(p)
+    assert "| static | pid |" in (tmp_path / "summary.md").read_text()
+
+
+def test_env_overrides_nested_and_dotted(tmp_path):
+    cfg = EvalRunConfig(env={"task.start.fixed_mm": [[300.0, -200.0]], "task": {"lost_time": 3.0}},
+                        max_steps=20, plots=False, episodes=2)
+    res = evaluate(cfg, tmp_path)
+    cond = res["conditions"]["static"]
+    assert cond["env_overrides"]["task.lost_time"] == 3.0
+    assert cond["episodes"] == 2
+    assert [r["start_mm"] for r in cond["results"]["pid"]["per_start"]] == [[300.0, -200.0]]
+    assert not list(tmp_path.glob("*.png"))
+
+
+def test_all_plot_kinds_for_every_scenario(tmp_path):
+    """Every scenario's figures are valid PNGs (short episodes, one repeat)."""
+    evaluate(EvalRunConfig(controller="pid", scenarios="all", episodes=1, max_steps=12), tmp_path)
+    pngs = sorted(tmp_path.glob("*.png"))
+    assert len(pngs) == 5 * len(SCENARIOS)
+    for p in pngs:
+        _check_png(p)
+    for fig in ("fig18_body_line", "fig21_body_random_walk", "fig22_body_push_line",
+                "fig23_reward_push", "fig08_paths_state_disturbance", "fig19_fins_line"):
+        assert (tmp_path / f"{fig}.png").is_file(), fig
+
+
+def test_config_errors(tmp_path):
+    with pytest.raises(EvalError, match="needs checkpoint"):
+        EvalRunConfig(controller="checkpoint").validate()
+    with pytest.raises(EvalError, match="controller='x'"):
+        EvalRunConfig(controller="x").validate()
+    with pytest.raises(EvalError, match="gompertz"):
+        EvalRunConfig(gompertz="sometimes").validate()
+    with pytest.raises(EvalError):
+        load_eval_config({"no_such_key": 1})
+    with pytest.raises(ScenarioError, match="known scenarios: static, line"):
+        evaluate(EvalRunConfig(scenarios=["statik"]), tmp_path / "out")
+    assert not (tmp_path / "out").exists()
+
+
+def test_missing_checkpoint_is_a_clear_error(tmp_path):
+    with pytest.raises(CheckpointLoadError, match="no such run dir or checkpoint file"):
+        evaluate(EvalRunConfig(checkpoint=str(tmp_path / "nope")), tmp_path / "out")
+    empty = tmp_path / "empty_run"
+    empty.mkdir()
+    with pytest.raises(CheckpointLoadError, match="no checkpoint found"):
+        load_checkpoint_controller(empty)
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not a checkpoint")
+    with pytest.raises(CheckpointLoadError, match="corrupt or unreadable"):
+        load_checkpoint_controller(bad)
+
+
+# --- the CLI ---------------------------------------------------------------------------------------
+def test_cli_default_run_and_error(tmp_path):
+    out = tmp_path / "run"
+    proc = subprocess.run([sys.executable, "-m", "buv.eval", f"hydra.run.dir={out}"], cwd=ROOT,
+                          env=_env(), capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    data = json.loads((out / "metrics.json").read_text())
+    assert list(data["conditions"]) == ["static"]
+    assert data["conditions"]["static"]["results"]["pid"]["success_rate"] == 1.0
+    assert data["wall_time_s"] < 30
+    for p in out.glob("*.png"):
+        _check_png(p)
+    proc = subprocess.run([sys.executable, "-m", "buv.eval", f"hydra.run.dir={tmp_path / 'bad'}",
+                           "scenarios=[static,nope]"], cwd=ROOT, env=_env(), capture_output=True,
+                          text=True, timeout=300)
+    assert proc.returncode != 0
+    assert "unknown scenario 'nope'" in proc.stderr and "random_walk" in proc.stderr
+
+
+# --- checkpoints from the real train command --------------------------------------------------------
+def test_checkpoint_eval_on_a_real_sweep(tiny_sweep, tmp_path):
+    run0 = tiny_sweep / "0"
+    ctl = load_checkpoint_controller(run0)
+    assert ctl.kind == "checkpoint" and ctl.label == "ddpg-pid-s0"
+    assert ctl.info["checkpoint"].endswith("best.pt")
+    # the static scenario reproduces the evaluation stored with best.pt by the training loop
+    stored = ctl.info["train_eval"]
+    ep = run_controller(ctl, get_scenario("static").env_config(ctl.base_env), 4, seed=0)
+    m = episode_metrics(ep)
+    assert m["cumulative_reward"].mean().item() == pytest.approx(
+        stored["eval/cumulative_reward"], abs=1e-3)
+    assert m["reached"].float().mean().item() == pytest.approx(stored["eval/reach_rate"])
+    # a .pt file and last.pt work too
+    last = load_checkpoint_controller(run0 / "checkpoints" / "last.pt")
+    assert last.info["checkpoint"].endswith("last.pt") and last.label == "ddpg-pid-s0-last"
+    assert load_checkpoint_controller(run0, "last").info["checkpoint"].endswith("last.pt")
+
+    # the whole sweep dir side by side with the PID, through evaluate()
+    cfg = EvalRunConfig(checkpoint=str(tiny_sweep), scenarios=["static"], max_steps=40)
+    res = evaluate(cfg, tmp_path)
+    labels = list(res["conditions"]["static"]["results"])
+    assert labels == ["ddpg-pid-s0", "ddpg-nosup-s0", "ddpg-pid-s1", "ddpg-nosup-s1", "pid"]
+    for p in tmp_path.glob("*.png"):
+        _check_png(p)
+    for label in labels:
+        r = res["conditions"]["static"]["results"][label]
+        assert r["episodes"] == 4 and (r["cumulative_reward"] is None or math.isfinite(
+            r["cumulative_reward"]))

@@ -1,0 +1,179 @@
+"""``python -m buv.report``: numbers against a hand computation on synthetic run dirs (mimicking
+``buv.training.logging``'s metrics.csv and Hydra's .hydra/ files), a tiny sweep made by the real
+train command, the figures and the errors."""
+
+from __future__ import annotations
+
+import csv
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from test_eval import ROOT, _check_png, _env, make_tiny_sweep
+
+from buv.report import ReportConfig, ReportError, bootstrap_ci, build_report, find_runs, main
+
+FRAMES = list(range(1000, 10001, 1000))
+# supervision -> per seed: (frames at which eval success first reaches >= 0.9 or None,
+#                           final success, final cumulative reward, final control steps)
+SYNTH = {
+    True: [(3000, 1.0, 10.0, 30.0), (3000, 0.9, 12.0, 32.0), (4000, 1.0, 14.0, float("nan")),
+           (9000, 0.95, 30.0, 40.0)],
+    False: [(6000, 1.0, 5.0, 50.0), (8000, 0.9, 6.0, 52.0), (10000, 1.0, 7.0, 54.0),
+            (None, 0.5, -3.0, float("nan"))],
+}
+
+
+def _wall_rate(seed: int) -> float:
+    return 0.01 + 0.001 * seed  # [s/frame]
+
+
+def write_run(d: Path, seed: int, sup: bool, hit, final_success, final_reward, final_steps,
+              overrides: bool = True) -> None:
+    """A run dir as buv.train writes it: .hydra/{config,overrides}.yaml and a wide metrics.csv
+    with a pid/* row at frame 0, eval/* rows at the eval frames and train/perf rows between."""
+    (d / ".hydra").mkdir(parents=True)
+    cfg = {"seed": seed, "total_frames": 10000, "algo": {"name": "ddpg", "gamma": 0.95},
+           "supervision": {"enabled": sup, "pro0": 1.0 if sup else 0.0},
+           "logger": {"backend": "none"}, "env": {"task": {"max_steps": 200}}}
+    (d / ".hydra" / "config.yaml").write_text(yaml.safe_dump(cfg))
+    if overrides:
+        ov = [f"seed={seed}", f"supervision={'pid' if sup else 'none'}", "total_frames=10000"]
+        (d / ".hydra" / "overrides.yaml").write_text(yaml.safe_dump(ov))
+    cols = ["frames", "pid/success_rate", "pid/control_steps", "pid/cumulative_reward",
+            "eval/success_rate", "eval/reach_rate", "eval/hold_fraction", "eval/control_steps",
+            "eval/cumulative_reward", "train/episode_reward", "perf/wall_time", "perf/frames_per_s"]
+    rows = [{"frames": 0, "pid/success_rate": 1, "pid/control_steps": 25.5,
+             "pid/cumulative_reward": 159.26}]
+    for f in FRAMES:
+        rows.append({"frames": f - 500, "train/episode_reward": -1.0,
+                     "perf/wall_time": (f - 500) * _wall_rate(seed), "perf/frames_per_s": 100})
+        reached = hit is not None and f >= hit
+        last = f == FRAMES[-1]
+        success = final_success if last else (max(final_success, 0.9) if reached else 0.5)
+        rows.append({"frames": f, "eval/success_rate": success, "eval/reach_rate": 1.0,
+                     "eval/hold_fraction": 0.8,
+                     "eval/control_steps": final_steps if last else 40.0,
+                     "eval/cumulative_reward": final_reward if last else 0.0})
+        rows.append({"frames": f, "train/episode_reward": -1.0,
+                     "perf/wall_time": f * _wall_rate(seed), "perf/frames_per_s": 100})
+    with (d / "metrics.csv").open("w", newline="") as fh:
+        w = csv.DictWriter(fh, cols, restval="")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: ("nan" if isinstance(v, float) and np.isnan(v) else v) for k, v in r.items()})
+
+
+def synthetic_sweep(root: Path, overrides: bool = True) -> Path:
+    job = 0
+    for seed in range(4):
+        for sup in (True, False):
+            write_run(root / str(job), seed, sup, *SYNTH[sup][seed], overrides=overrides)
+            job += 1
+    (root / "multirun.yaml").write_text("hydra: {}\n")
+    return root
+
+
+def test_report_numbers_match_a_hand_computation(tmp_path):
+    sweep = synthetic_sweep(tmp_path / "sweep")
+    res = build_report(sweep, ReportConfig(n_resamples=2000))
+    assert res["runs"] == 8
+    assert set(res["groups"]) == {"supervision=pid", "supervision=none"}
+    g = res["groups"]["supervision=pid"]
+    assert g["seeds"] == [0, 1, 2, 3]
+    rewards = np.array([10.0, 12.0, 14.0, 30.0])
+    rew = g["eval/cumulative_reward"]
+    assert rew["values"] == list(rewards)
+    assert rew["mean"]["value"] == pytest.approx(rewards.mean())  # 16.5
+    assert rew["iqm"]["value"] == pytest.approx(np.sort(rewards)[1:3].mean())  # 13.0
+    lo, hi = rew["mean"]["low"], rew["mean"]["high"]
+    assert rewards.min() <= lo <= rewards.mean() <= hi <= rewards.max()
+    # the CI is scipy's percentile bootstrap, reproducibly seeded
+    from scipy.stats import bootstrap
+
+    ref = bootstrap((rewards,), np.mean, n_resamples=2000, method="percentile",
+                    rng=np.random.default_rng(0)).confidence_interval
+    assert (lo, hi) == pytest.approx((ref.low, ref.high))
+    succ = g["eval/success_rate"]["mean"]["value"]
+    assert succ == pytest.approx(np.mean([1.0, 0.9, 1.0, 0.95]))
+    steps = g["eval/control_steps"]
+    assert steps["mean"]["value"] == pytest.approx(34.0) and steps["mean"]["n"] == 3  # NaN left out
+
+    # frames (and wall seconds) to 90% success
+    t_sup, t_no = res["threshold"]["ddpg/pid"], res["threshold"]["ddpg/none"]
+    assert t_sup["frames"] == [3000, 3000, 4000, 9000] and t_sup["reached"] == 4
+    assert t_sup["mean"]["value"] == pytest.approx(4750.0)
+    assert t_sup["iqm"]["value"] == pytest.approx(3500.0)
+    walls = [f * _wall_rate(s) for s, f in enumerate([3000, 3000, 4000, 9000])]
+    assert t_sup["wall_time"] == pytest.approx(walls)
+    assert t_sup["wall_mean"]["value"] == pytest.approx(np.mean(walls))
+    assert t_no["reached"] == 3 and np.isnan(t_no["frames"][3])
+    assert t_no["mean"]["value"] == pytest.approx(8000.0)
+    sp = res["speedup"]["ddpg"]
+    assert sp["value"] == pytest.approx(8000.0 / 4750.0)
+    assert sp["low"] <= sp["value"] <= sp["high"]
+
+    md = (sweep / "report.md").read_text()
+    assert "| supervision=pid | 4 | 10000 |" in md
+    assert "16.50 [" in md and "13.00 [" in md
+    assert "| ddpg | yes | 4/4 | 4750 [" in md and "| ddpg | no | 3/4 | 8000 [" in md
+    assert "| ddpg | 1.68 [" in md
+    for name in res["figures"]:
+        _check_png(sweep / name)
+    assert set(res["figures"]) == {"learning_curves_frames.png", "learning_curves_wall_time.png",
+                                   "fig06_final_eval.png"}
+
+
+def test_groups_from_config_without_overrides(tmp_path):
+    sweep = synthetic_sweep(tmp_path / "sweep", overrides=False)
+    runs = find_runs(sweep)
+    assert {r.group for r in runs} == {"supervision.enabled=True supervision.pro0=1.0",
+                                       "supervision.enabled=False supervision.pro0=0.0"}
+
+
+def test_bootstrap_small_samples():
+    lo, hi = bootstrap_ci(np.array([2.0, 2.0, 2.0]))
+    assert lo == pytest.approx(2.0) and hi == pytest.approx(2.0)
+    from buv.report import estimate
+
+    e = estimate([5.0])
+    assert e.value == 5.0 and e.n == 1 and np.isnan(e.low) and e.fmt() == "5.00 (n=1)"
+    assert estimate([float("nan")]).fmt() == "-"
+
+
+def test_bad_sweep_dirs(tmp_path, capsys):
+    with pytest.raises(ReportError, match="does not exist"):
+        build_report(tmp_path / "nope")
+    empty = tmp_path / "empty"
+    (empty / "0").mkdir(parents=True)
+    with pytest.raises(ReportError, match="no runs found under"):
+        build_report(empty)
+    no_eval = tmp_path / "no_eval" / "0"
+    (no_eval / ".hydra").mkdir(parents=True)
+    (no_eval / ".hydra" / "config.yaml").write_text("seed: 0\n")
+    (no_eval / "metrics.csv").write_text("frames,train/episode_reward\n128,-1.0\n")
+    with pytest.raises(ReportError, match="no evaluation rows"):
+        build_report(no_eval.parent)
+    assert main([str(empty)]) == 2
+    assert "report error: no runs found" in capsys.readouterr().err
+
+
+def test_report_on_a_real_sweep(tmp_path_factory, tmp_path):
+    sweep = make_tiny_sweep(tmp_path_factory.getbasetemp())
+    proc = subprocess.run([sys.executable, "-m", "buv.report", str(sweep), "--out", str(tmp_path),
+                           "--resamples", "500"], cwd=ROOT, env=_env(), capture_output=True,
+                          text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    md = (tmp_path / "report.md").read_text()
+    assert "| supervision=pid | 2 |" in md and "| supervision=none | 2 |" in md
+    assert "## Frames to 90% evaluation success" in md
+    for name in ("learning_curves_frames.png", "learning_curves_wall_time.png",
+                 "fig06_final_eval.png"):
+        _check_png(tmp_path / name)
+    res = build_report(sweep, ReportConfig(n_resamples=200, out_dir=tmp_path / "again"))
+    assert {r: g["seeds"] for r, g in res["groups"].items()} == {
+        "supervision=pid": [0, 1], "supervision=none": [0, 1]}
+    assert set(res["threshold"]) == {"ddpg/pid", "ddpg/none"}
