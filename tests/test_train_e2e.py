@@ -69,7 +69,8 @@ def assert_complete_run_dir(run_dir: Path, frames: int) -> dict:
 @pytest.mark.parametrize("algo", ["ddpg", "td3", "sac"])
 def test_every_algo_with_and_without_supervision_trains_end_to_end(tmp_path, algo, supervision):
     run_dir = tmp_path / "run"
-    logger = "logger=wandb" if (algo, supervision) == ("ddpg", "pid") else "logger=csv"
+    logger = {("ddpg", "pid"): "logger=wandb", ("td3", "none"): "logger=tensorboard"}.get(
+        (algo, supervision), "logger=csv")
     ok(run_train(f"algo={algo}", f"supervision={supervision}", logger, *TINY,
                  f"hydra.run.dir={run_dir}"))
     last = assert_complete_run_dir(run_dir, frames=192)
@@ -84,6 +85,8 @@ def test_every_algo_with_and_without_supervision_trains_end_to_end(tmp_path, alg
     if logger == "logger=wandb":  # offline, under the run dir, its id the deterministic run name
         runs = list((run_dir / "wandb").glob("offline-run-*"))
         assert len(runs) == 1 and runs[0].name.endswith("ddpg-pid-static-s0-" + runs[0].name[-8:])
+    if logger == "logger=tensorboard":  # event files under <run dir>/tensorboard
+        assert list((run_dir / "tensorboard").rglob("events.out.tfevents.*"))
 
 
 def test_multirun_sweeps_algorithms_through_the_joblib_launcher(tmp_path):
