@@ -13,7 +13,7 @@ defaults:
   - disturbance: none     # none | state | control | push (-> env.disturbance)
   - logger: wandb         # wandb (offline) | csv | tensorboard | none
   - sim: default          # the plant (-> env.sim)
-  - experiment: null      # method1 .. method5 (Table I), paper
+  - experiment: null      # method1 .. method5 (Table I), paper, table2 / fig7 (sweeps), table3, section7
   - override hydra/launcher: joblib
 
 num_threads: 1       # torch threads, set first (more on a busy 2-core box: MKL ~1000x slower)

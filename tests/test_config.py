@@ -25,7 +25,8 @@ GROUPS = {
     "disturbance": ["none", "state", "control", "push"],
     "logger": ["wandb", "csv", "tensorboard", "none"],
     "sim": ["default"],
-    "experiment": ["method1", "method2", "method3", "method4", "method5", "paper"],
+    "experiment": ["method1", "method2", "method3", "method4", "method5", "paper",
+                   "table2", "fig7", "table3", "section7"],
 }
 
 
