@@ -11,7 +11,7 @@ import numbers
 import torch
 
 from buv.sim import dynamics
-from buv.sim.camera import in_view
+from buv.sim.camera import in_view_polar
 from buv.sim.dynamics import COEF, F1, F2, PSI, C, R, U, X, Y
 from buv.sim.params import SimConfig
 from buv.sim.target import TargetConfig, TargetMotion
@@ -66,8 +66,9 @@ class BUVSimulator:
         return torch.stack((xb, yb, torch.atan2(yb, xb)), -1)
 
     def target_in_view(self, target_body: torch.Tensor | None = None) -> torch.Tensor:
+        """[N] bool: the camera sees the target (``target_body`` as returned by ``target_body()``)."""
         tb = self.target_body() if target_body is None else target_body
-        return in_view(tb[:, :2], self.cfg.camera)
+        return in_view_polar(torch.hypot(tb[:, 0], tb[:, 1]), tb[:, 2], self.cfg.camera)
 
     # --- dynamics ---------------------------------------------------------------------------
     def reset(self, mask: torch.Tensor, pose: torch.Tensor, generator: torch.Generator | None = None) -> None:
