@@ -28,12 +28,14 @@ import logging
 import math
 import sys
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import yaml
+
+from buv.experiments.scenarios import flatten_overrides
 
 log = logging.getLogger("buv.report")
 
@@ -190,17 +192,6 @@ class Run:
         return {k: float(v[i]) for k, v in self.columns.items() if k.startswith("pid/")}
 
 
-def _flatten(d: Mapping, prefix: str = "") -> dict:
-    out = {}
-    for k, v in d.items():
-        key = f"{prefix}{k}"
-        if isinstance(v, Mapping):
-            out.update(_flatten(v, key + "."))
-        else:
-            out[key] = v
-    return out
-
-
 def _read_metrics(path: Path) -> dict[str, np.ndarray]:
     with path.open(newline="") as f:
         reader = csv.reader(f)
@@ -237,7 +228,7 @@ def find_runs(sweep_dir: str | Path) -> list[Run]:
         cfg = yaml.safe_load(cfg_file.read_text()) or {}
         ov_file = d / ".hydra" / "overrides.yaml"
         overrides = yaml.safe_load(ov_file.read_text()) if ov_file.is_file() else None
-        runs.append(Run(d, _flatten(cfg), [str(o) for o in overrides or []] if overrides is not None
+        runs.append(Run(d, flatten_overrides(cfg), [str(o) for o in overrides or []] if overrides is not None
                         else None, _read_metrics(d / "metrics.csv")))
     if not runs:
         raise ReportError(
