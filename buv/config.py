@@ -14,10 +14,10 @@ Usable without Hydra: ``load_config({"algo": {"name": "td3"}, "total_frames": 10
 
 from __future__ import annotations
 
-import math
+import difflib
 import re
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, is_dataclass
 from typing import Any
 
 from hydra.core.config_store import ConfigStore
@@ -32,21 +32,11 @@ from buv.policy import ExplorationConfig, SupervisionConfig
 from buv.replay import ReplayConfig
 from buv.training.collect import INIT_POLICIES
 from buv.training.logging import LOGGER_BACKENDS, WANDB_MODES
+from buv.validation import ConfigError, check, choice, integer, join, number, positive
 
 DEVICES = re.compile(r"^(cpu|cuda(:\d+)?|mps)$")
 
 
-class ConfigError(ValueError):
-    """A configuration value that is not allowed; the message names the key."""
-
-
-def _bad(key: str, value, allowed: str) -> ConfigError:
-    return ConfigError(f"{key}={value!r} is not allowed: {key} must be {allowed}")
-
-
-def _int_ge(key: str, v, lo: int) -> None:
-    if not (isinstance(v, int) and not isinstance(v, bool) and v >= lo):
-        raise _bad(key, v, f"an integer >= {lo}")
 
 
 # --- the loop's own sections ----------------------------------------------------------------------
@@ -59,13 +49,11 @@ class CollectorConfig:
     init_policy: str = "auto"  # warm-up actions: random | pid | auto (pid with supervision, else random)
     utd_ratio: float = 0.25  # update-to-data ratio: gradient updates per collected frame
 
-    def validate(self) -> None:
-        _int_ge("collector.frames_per_batch", self.frames_per_batch, 1)
-        _int_ge("collector.init_frames", self.init_frames, 0)
-        if self.init_policy not in (*INIT_POLICIES, "auto"):
-            raise _bad("collector.init_policy", self.init_policy, f"one of {(*INIT_POLICIES, 'auto')}")
-        if not (math.isfinite(self.utd_ratio) and self.utd_ratio > 0):
-            raise _bad("collector.utd_ratio", self.utd_ratio, "a finite number > 0")
+    def validate(self, prefix: str = "collector") -> None:
+        integer(join(prefix, "frames_per_batch"), self.frames_per_batch, 1)
+        integer(join(prefix, "init_frames"), self.init_frames, 0)
+        choice(join(prefix, "init_policy"), self.init_policy, (*INIT_POLICIES, "auto"))
+        positive(join(prefix, "utd_ratio"), self.utd_ratio)
 
 
 @dataclass
@@ -77,10 +65,9 @@ class EvalConfig:
     hold_min: float = 0.95  # fraction of the steps after the first reach in tolerance that counts as holding
     pid_baseline: bool = True  # also evaluate the PID supervisor once, for comparison (logged as pid/*)
 
-    def validate(self) -> None:
-        _int_ge("eval.interval_frames", self.interval_frames, 1)
-        if not 0 <= self.hold_min <= 1:
-            raise _bad("eval.hold_min", self.hold_min, "in [0, 1]")
+    def validate(self, prefix: str = "eval") -> None:
+        integer(join(prefix, "interval_frames"), self.interval_frames, 1)
+        number(join(prefix, "hold_min"), self.hold_min, 0, 1)
 
 
 @dataclass
@@ -95,12 +82,10 @@ class LoggerConfig:
     interval_frames: int = 2048  # [frames] log training metrics about every this many frames
     progress_bar: bool = True  # tqdm bar with live reward and success
 
-    def validate(self) -> None:
-        if self.backend not in LOGGER_BACKENDS:
-            raise _bad("logger.backend", self.backend, f"one of {LOGGER_BACKENDS}")
-        if self.mode not in WANDB_MODES:
-            raise _bad("logger.mode", self.mode, f"one of {WANDB_MODES}")
-        _int_ge("logger.interval_frames", self.interval_frames, 1)
+    def validate(self, prefix: str = "logger") -> None:
+        choice(join(prefix, "backend"), self.backend, LOGGER_BACKENDS)
+        choice(join(prefix, "mode"), self.mode, WANDB_MODES)
+        integer(join(prefix, "interval_frames"), self.interval_frames, 1)
 
 
 @dataclass
@@ -110,8 +95,8 @@ class CheckpointConfig:
     enabled: bool = True  # write checkpoints
     interval_frames: int = 20_000  # [frames] write last.pt about every this many frames (and at the end)
 
-    def validate(self) -> None:
-        _int_ge("checkpoint.interval_frames", self.interval_frames, 1)
+    def validate(self, prefix: str = "checkpoint") -> None:
+        integer(join(prefix, "interval_frames"), self.interval_frames, 1)
 
 
 @dataclass
@@ -151,46 +136,40 @@ class TrainConfig:
         return max(1, round(self.collector.utd_ratio * self.collector.frames_per_batch))
 
     def validate(self) -> None:
-        _int_ge("num_threads", self.num_threads, 1)
-        _int_ge("total_frames", self.total_frames, 1)
-        _int_ge("num_envs", self.num_envs, 1)
-        if not DEVICES.match(self.device):
-            raise _bad("device", self.device, "cpu, cuda, cuda:<i> or mps")
-        if self.collector.frames_per_batch % self.num_envs:
-            raise _bad("collector.frames_per_batch", self.collector.frames_per_batch,
-                       f"a multiple of num_envs={self.num_envs}")
-        sections = {"algo": self.algo, "model": self.model, "target_update": self.target_update,
-                    "exploration": self.exploration, "supervision": self.supervision,
-                    "pid": self.pid, "replay": self.replay, "collector": self.collector,
-                    "eval": self.eval, "logger": self.logger, "checkpoint": self.checkpoint,
-                    "env": self.env}
-        for key, section in sections.items():
-            _validate_section(key, section)
-
-
-_OWN_PREFIX = {"target_update": "target", "env": ""}  # prefixes the sections' own messages use
-
-
-def _validate_section(key: str, section) -> None:
-    """Run a section's ``validate()`` and make its message name the key as it is spelled in this
-    config (``target_update.tau``, ``env.task.max_steps``)."""
-    try:
-        section.validate()
-    except ConfigError:
-        raise
-    except ValueError as err:
-        msg = str(err)
-        own = _OWN_PREFIX.get(key, key)
-        if own and msg.startswith(own + ".") and own != key:
-            msg = key + msg[len(own):]
-        elif not own:
-            msg = f"{key}.{msg}"
-        elif not msg.startswith(key + "."):
-            msg = f"{key}: {msg}"
-        raise ConfigError(msg) from err
-
+        """Each section under its own key, then what ties sections together."""
+        integer("num_threads", self.num_threads, 1)
+        integer("total_frames", self.total_frames, 1)
+        integer("num_envs", self.num_envs, 1)
+        check("device", self.device, bool(DEVICES.match(self.device)),
+              "cpu, cuda, cuda:<i> or mps")
+        for key in ("algo", "model", "target_update", "exploration", "supervision", "pid",
+                    "replay", "collector", "eval", "logger", "checkpoint", "env"):
+            getattr(self, key).validate(key)
+        fpb = self.collector.frames_per_batch
+        check("collector.frames_per_batch", fpb, fpb % self.num_envs == 0,
+              f"a multiple of num_envs={self.num_envs}")
 
 # --- loading ------------------------------------------------------------------------------------
+def _check_known_keys(node: DictConfig, schema: DictConfig, prefix: str = "") -> None:
+    """Every key of ``node`` exists in the schema: Hydra's ``+key=value`` adds keys to a composed
+    structured config, and the merge below would silently drop them (``+total_frame=100``)."""
+    for key in node.keys():
+        if key == "hydra" and not prefix:
+            continue
+        full = join(prefix, str(key))
+        if key not in schema:
+            near = difflib.get_close_matches(str(key), [str(k) for k in schema.keys()], n=1)
+            hint = f" (did you mean {join(prefix, near[0])}?)" if near else ""
+            raise ConfigError(f"{full}: no such key in the training config{hint}; "
+                              f"the keys under {prefix or 'the root'} are "
+                              f"{', '.join(str(k) for k in schema.keys())}")
+        sub, sub_schema = node._get_node(key), schema._get_node(key)
+        if (isinstance(sub, DictConfig) and isinstance(sub_schema, DictConfig)
+                and not sub._is_missing() and not sub._is_none()
+                and is_dataclass(OmegaConf.get_type(sub_schema))):
+            _check_known_keys(sub, sub_schema, full)
+
+
 def load_config(cfg: DictConfig | Mapping[str, Any] | TrainConfig | None = None) -> TrainConfig:
     """Merge ``cfg`` (Hydra's composed config, a plain mapping, or a ``TrainConfig``) onto the
     schema, convert to dataclasses and validate. Wrong keys, types and values raise
@@ -203,6 +182,7 @@ def load_config(cfg: DictConfig | Mapping[str, Any] | TrainConfig | None = None)
             node = cfg if isinstance(cfg, DictConfig) else OmegaConf.create(dict(cfg))
             node = OmegaConf.masked_copy(node, [k for k in node.keys() if k != "hydra"]) \
                 if "hydra" in node else node
+            _check_known_keys(node, schema)
             merged = OmegaConf.merge(schema, node)
         else:
             merged = schema

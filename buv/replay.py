@@ -19,6 +19,8 @@ from torchrl.data import (
     TensorDictReplayBuffer,
 )
 
+from buv.validation import choice, integer, join, number, positive
+
 REPLAY_KINDS = ("prioritized", "uniform")
 PRIORITY_KEY = "td_error"  # eq. 16's e_t, written by buv.algorithms.Learner.update
 
@@ -33,18 +35,12 @@ class ReplayConfig:
     beta: float = 0.4  # PER importance-sampling exponent: w_i ~ (N P(i))^-beta; 1 = unbiased
     eps: float = 1e-6  # PER: added to e_i so that no transition has zero probability
 
-    def validate(self) -> None:
-        if self.kind not in REPLAY_KINDS:
-            raise ValueError(f"replay.kind={self.kind!r} is not allowed: replay.kind must be "
-                             f"one of {REPLAY_KINDS}")
-        if not (isinstance(self.size, int) and self.size >= 1):
-            raise ValueError(f"replay.size={self.size!r} is not allowed: must be an integer >= 1")
-        for name, lo, hi in (("alpha", 0.0, float("inf")), ("beta", 0.0, 1.0)):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and lo <= v <= hi):
-                raise ValueError(f"replay.{name}={v!r} is not allowed: must be in [{lo}, {hi}]")
-        if not (isinstance(self.eps, (int, float)) and self.eps > 0):
-            raise ValueError(f"replay.eps={self.eps!r} is not allowed: must be > 0")
+    def validate(self, prefix: str = "replay") -> None:
+        choice(join(prefix, "kind"), self.kind, REPLAY_KINDS)
+        integer(join(prefix, "size"), self.size, 1)
+        number(join(prefix, "alpha"), self.alpha, lo=0)
+        number(join(prefix, "beta"), self.beta, 0, 1)
+        positive(join(prefix, "eps"), self.eps)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -59,7 +55,6 @@ def make_replay_buffer(cfg: ReplayConfig | None = None, batch_size: int = 128,
     ``td_error`` or uniform. ``generator`` (optional) makes sampling independent of torch's global
     RNG; the buffer's ``state_dict()`` holds its contents and the priorities."""
     cfg = ReplayConfig() if cfg is None else cfg
-    cfg.validate()
     storage = LazyTensorStorage(cfg.size, device=device)
     if cfg.kind == "prioritized":
         return TensorDictPrioritizedReplayBuffer(

@@ -43,19 +43,19 @@ def test_discount_outside_unit_interval_is_rejected(gamma):
 
 @pytest.mark.parametrize("tau", [0.0, -0.1, 1.5])
 def test_tau_outside_unit_interval_is_rejected(tau):
-    with pytest.raises(ValueError, match=r"target\.tau=.*\(0, 1\]"):
+    with pytest.raises(ValueError, match=r"target_update\.tau=.*\(0, 1\]"):
         TargetUpdateConfig(tau=tau).validate()
 
 
 @pytest.mark.parametrize("key", ["fa", "fq"])
 @pytest.mark.parametrize("value", [0, -2, 1.5])
 def test_target_periods_below_one_are_rejected(key, value):
-    with pytest.raises(ValueError, match=rf"target\.{key}=.*integer >= 1"):
+    with pytest.raises(ValueError, match=rf"target_update\.{key}=.*integer >= 1"):
         TargetUpdateConfig(**{key: value}).validate()
 
 
 def test_unknown_target_kind_and_loss_function_are_rejected():
-    with pytest.raises(ValueError, match=r"target\.kind=.*'periodic', 'soft'"):
+    with pytest.raises(ValueError, match=r"target_update\.kind=.*'periodic', 'soft'"):
         TargetUpdateConfig(kind="hard").validate()
     with pytest.raises(ValueError, match=r"algo\.loss_function"):
         AlgoConfig(loss_function="huber").validate()

@@ -1,6 +1,7 @@
 """The batched TorchRL env: specs, resets, seeding, termination, bad input."""
 
 import math
+from functools import partial
 
 import pytest
 import torch
@@ -144,9 +145,10 @@ def test_wrong_action_shape_is_a_clear_error():
     ({"num_envs": -2}, "num_envs"),
 ])
 def test_bad_config_is_a_value_error_naming_the_field(kwargs, field):
+    build = BUVTrackingEnv if "num_envs" in kwargs else partial(buv.make_env, 1)
     with pytest.raises(ValueError, match=field.replace(".", r"\.")) as err:
-        BUVTrackingEnv(**kwargs)
-    assert "must be" in str(err.value)
+        build(**kwargs)
+    assert f"{field}=" in str(err.value) and f"{field} must be" in str(err.value)
 
 
 def test_make_env_rejects_unknown_keys_and_bad_values():

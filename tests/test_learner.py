@@ -6,6 +6,7 @@ from tensordict import TensorDict
 
 import buv
 from buv.algorithms import AlgoConfig, Learner, TargetUpdateConfig
+from buv.config import load_config
 from buv.models import make_actor, make_critic
 from buv.replay import ReplayConfig, make_replay_buffer
 
@@ -179,5 +180,5 @@ def test_grad_clipping_reports_norms_and_keeps_metric_keys_stable(algo, env, tra
 
 
 def test_invalid_config_is_rejected_before_building(env):
-    with pytest.raises(ValueError, match="algo.critic_lr"):
-        _learner("ddpg", env, critic_lr=-1e-3)
+    with pytest.raises(ValueError, match=r"^algo\.critic_lr=-0\.001 is not allowed"):
+        load_config({"algo": {"critic_lr": -1e-3}})

@@ -101,5 +101,5 @@ def test_unknown_algorithm_is_rejected_with_the_allowed_names():
 
 
 def test_model_config_rejects_empty_hidden_layers():
-    with pytest.raises(ValueError, match="model.actor_hidden"):
-        make_actor("ddpg", ModelConfig(actor_hidden=[]))
+    with pytest.raises(ValueError, match=r"^model\.actor_hidden=\[\] is not allowed"):
+        ModelConfig(actor_hidden=[]).validate()

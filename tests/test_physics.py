@@ -14,6 +14,7 @@ import torch
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+import buv
 from buv.sim import (
     BUVSimulator,
     CameraConfig,
@@ -25,6 +26,7 @@ from buv.sim import (
     in_view,
 )
 from buv.sim.dynamics import COEF, F1, F2, PSI, C, R, U, V, X, Y
+from buv.validation import ConfigError
 
 F64 = torch.float64
 
@@ -440,11 +442,12 @@ def test_paper_starts_facing_the_target_see_it():
     ({"vehicle": VehicleParams(mass=-8.0)}, "mass"),
 ])
 def test_sim_config_validation_names_the_field(kwargs, field):
+    """Checked once, where the env is built from config (the simulator trusts its config)."""
     cfg = SimConfig(**kwargs)
-    with pytest.raises(ValueError, match=field):
+    with pytest.raises(ConfigError, match=rf"^sim\.\S*{field}=.* is not allowed: sim\.\S*{field} must be"):
         cfg.validate()
-    with pytest.raises(ValueError, match=field):
-        BUVSimulator(cfg, TargetConfig(), 4)
+    with pytest.raises(ConfigError, match=rf"^sim\.\S*{field}="):
+        buv.make_env(4, sim=cfg)
 
 
 @pytest.mark.parametrize("num_envs", [0, -3])

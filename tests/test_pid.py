@@ -11,6 +11,7 @@ from tensordict import TensorDict  # noqa: E402
 from torchrl.envs import TransformedEnv  # noqa: E402
 from torchrl.envs.utils import check_env_specs, step_mdp  # noqa: E402
 
+from buv.config import load_config  # noqa: E402
 from buv.control import PIDConfig, PIDSupervisor  # noqa: E402
 from buv.control.tune import evaluate, quantize  # noqa: E402
 from buv.envs.task import StartConfig, TaskConfig  # noqa: E402
@@ -129,10 +130,10 @@ def test_per_vehicle_gains_match_scalar_configs():
                                          ("int_limit_x", float("nan"))])
 def test_validate_names_the_field(field, value):
     cfg = PIDConfig(**{field: value})
-    with pytest.raises(ValueError, match=field):
+    with pytest.raises(ValueError, match=rf"^pid\.{field}="):
         cfg.validate()
-    with pytest.raises(ValueError, match=field):
-        PIDSupervisor(cfg)
+    with pytest.raises(ValueError, match=rf"^pid\.{field}="):
+        load_config({"pid": {field: value}})
 
 
 def test_constructor_rejects_bad_dt():

@@ -1,41 +1,22 @@
-"""Configuration schemas of the learning algorithms (Hydra groups ``algo`` and ``target``).
+"""Configuration schemas of the learning algorithms (Hydra groups ``algo`` and ``target_update``).
 
 Plain dataclasses: usable without Hydra, checked by OmegaConf when they are, and validated by
-``validate()``, which raises ``ValueError`` naming the key and the allowed range. The defaults are
+``validate()``, which raises ``buv.validation.ConfigError`` naming the key and the allowed range. The defaults are
 the fast configuration seen to learn on this plant (``SPEC.md``), not the paper's preset (gamma
 0.9, batch 32), which the training config carries as a named preset.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass
+
+from buv.validation import choice, integer, join, number, positive
 
 ALGORITHMS = ("ddpg", "td3", "sac")  # the paper's DDPG and the two baselines of Fig. 7
 LOSS_FUNCTIONS = ("l2", "smooth_l1", "l1")  # critic regression losses on the TD error
 TARGET_UPDATE_KINDS = ("periodic", "soft")  # eq. 19 with FA/FQ, or TorchRL's SoftUpdate
 
 
-def _bad(key: str, value, allowed: str) -> ValueError:
-    return ValueError(f"{key}={value!r} is not allowed: {key} must be {allowed}")
-
-
-def _is_number(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-
-
-def _check_positive(prefix: str, obj, names: tuple[str, ...]) -> None:
-    for name in names:
-        v = getattr(obj, name)
-        if not (_is_number(v) and v > 0):
-            raise _bad(f"{prefix}.{name}", v, "a finite number > 0")
-
-
-def _check_int_ge1(prefix: str, obj, names: tuple[str, ...]) -> None:
-    for name in names:
-        v = getattr(obj, name)
-        if not (isinstance(v, int) and not isinstance(v, bool) and v >= 1):
-            raise _bad(f"{prefix}.{name}", v, "an integer >= 1")
 
 
 @dataclass
@@ -58,24 +39,18 @@ class AlgoConfig:
     fixed_alpha: bool = False  # SAC: keep alpha at alpha_init instead of tuning it
     target_entropy: float | None = None  # SAC: entropy target [nats]; None = -|a| = -2
 
-    def validate(self) -> None:
-        if self.name not in ALGORITHMS:
-            raise _bad("algo.name", self.name, f"one of {ALGORITHMS}")
-        if not (_is_number(self.gamma) and 0 < self.gamma <= 1):
-            raise _bad("algo.gamma", self.gamma, "in (0, 1] (eq. 8)")
-        _check_positive("algo", self, ("actor_lr", "critic_lr", "alpha_lr", "alpha_init"))
-        _check_int_ge1("algo", self, ("batch_size", "num_qvalue_nets", "policy_delay"))
-        if self.loss_function not in LOSS_FUNCTIONS:
-            raise _bad("algo.loss_function", self.loss_function, f"one of {LOSS_FUNCTIONS}")
-        if self.max_grad_norm is not None and not (
-                _is_number(self.max_grad_norm) and self.max_grad_norm > 0):
-            raise _bad("algo.max_grad_norm", self.max_grad_norm, "a finite number > 0 or None")
+    def validate(self, prefix: str = "algo") -> None:
+        choice(join(prefix, "name"), self.name, ALGORITHMS)
+        number(join(prefix, "gamma"), self.gamma, 0, 1, lo_open=True, unit="(eq. 8)")
+        for name in ("actor_lr", "critic_lr", "alpha_lr", "alpha_init"):
+            positive(join(prefix, name), getattr(self, name))
+        for name in ("batch_size", "num_qvalue_nets", "policy_delay"):
+            integer(join(prefix, name), getattr(self, name), 1)
+        choice(join(prefix, "loss_function"), self.loss_function, LOSS_FUNCTIONS)
+        positive(join(prefix, "max_grad_norm"), self.max_grad_norm, none=True)
         for name in ("policy_noise", "noise_clip"):
-            v = getattr(self, name)
-            if not (_is_number(v) and v >= 0):
-                raise _bad(f"algo.{name}", v, "a finite number >= 0")
-        if self.target_entropy is not None and not _is_number(self.target_entropy):
-            raise _bad("algo.target_entropy", self.target_entropy, "a finite number or None")
+            number(join(prefix, name), getattr(self, name), lo=0)
+        number(join(prefix, "target_entropy"), self.target_entropy, none=True)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -83,7 +58,7 @@ class AlgoConfig:
 
 @dataclass
 class TargetUpdateConfig:
-    """How the target networks follow the trained ones (Hydra: ``target.*``).
+    """How the target networks follow the trained ones (Hydra: ``target_update.*``).
 
     ``periodic`` is eq. 19: the target actor is soft-updated every FA updates and the target
     critic(s) every FQ updates (the paper: "generally FQ < FA", so the critic's evaluation is
@@ -96,12 +71,11 @@ class TargetUpdateConfig:
     fa: int = 2  # FA, eq. 19: target-actor period [actor updates]
     fq: int = 1  # FQ, eq. 19: target-critic period [critic updates]
 
-    def validate(self) -> None:
-        if self.kind not in TARGET_UPDATE_KINDS:
-            raise _bad("target.kind", self.kind, f"one of {TARGET_UPDATE_KINDS}")
-        if not (_is_number(self.tau) and 0 < self.tau <= 1):
-            raise _bad("target.tau", self.tau, "in (0, 1] (eq. 19)")
-        _check_int_ge1("target", self, ("fa", "fq"))
+    def validate(self, prefix: str = "target_update") -> None:
+        choice(join(prefix, "kind"), self.kind, TARGET_UPDATE_KINDS)
+        number(join(prefix, "tau"), self.tau, 0, 1, lo_open=True, unit="(eq. 19)")
+        for name in ("fa", "fq"):
+            integer(join(prefix, name), getattr(self, name), 1)
 
     def to_dict(self) -> dict:
         return asdict(self)

@@ -62,10 +62,6 @@ class Learner:
     def __init__(self, algo_cfg: AlgoConfig, target_cfg: TargetUpdateConfig,
                  actor: TensorDictModule, critic: TensorDictModule,
                  action_spec: TensorSpec | None = None, aux_weight: float = 0.0):
-        algo_cfg.validate()
-        target_cfg.validate()
-        if not (isinstance(aux_weight, (int, float)) and aux_weight >= 0):
-            raise ValueError(f"aux_weight={aux_weight!r} is not allowed: must be a number >= 0")
         self.algo_cfg, self.target_cfg = algo_cfg, target_cfg
         self.actor = actor
         self.aux_weight = float(aux_weight)

@@ -115,7 +115,6 @@ def make_loss(cfg: AlgoConfig, actor: TensorDictModule, critic: TensorDictModule
     """The TorchRL loss of ``cfg.name`` over ``actor`` / ``critic`` (Fig. 4 nets), with a TD(0)
     value estimator at ``cfg.gamma`` (eq. 14). TD3/SAC replicate ``critic`` into
     ``cfg.num_qvalue_nets`` independently initialised Q-networks."""
-    cfg.validate()
     entry = LOSSES[cfg.name]
     loss = entry.build(cfg, actor, critic, action_spec)
     loss.make_value_estimator(ValueEstimators.TD0, gamma=cfg.gamma)

@@ -17,6 +17,7 @@ from typing import Any
 from torchrl.objectives import LossModule, SoftUpdate
 
 from buv.algorithms.config import TargetUpdateConfig
+from buv.validation import integer, number
 
 ACTOR, CRITIC = "actor", "critic"
 
@@ -43,11 +44,9 @@ class PeriodicSoftUpdate(SoftUpdate):
 
     def __init__(self, loss_module: LossModule, *, tau: float, actor_period: int = 2,
                  critic_period: int = 1):
-        for key, v in (("actor_period (FA)", actor_period), ("critic_period (FQ)", critic_period)):
-            if not (isinstance(v, int) and v >= 1):
-                raise ValueError(f"{key}={v!r} is not allowed: must be an integer >= 1")
-        if not 0 < tau <= 1:
-            raise ValueError(f"tau={tau!r} is not allowed: tau must be in (0, 1] (eq. 19)")
+        integer("actor_period", actor_period, 1)
+        integer("critic_period", critic_period, 1)
+        number("tau", tau, 0, 1, lo_open=True, unit="(eq. 19)")
         super().__init__(loss_module, tau=tau)
         self.periods = {ACTOR: int(actor_period), CRITIC: int(critic_period)}
         self.steps = {ACTOR: 0, CRITIC: 0}  # t of eq. 19, per trained network
@@ -91,7 +90,6 @@ class PeriodicSoftUpdate(SoftUpdate):
 def make_target_updater(cfg: TargetUpdateConfig, loss_module: LossModule
                         ) -> PeriodicSoftUpdate | SoftUpdate:
     """``kind="periodic"``: eq. 19 with (FA, FQ); ``kind="soft"``: TorchRL's ``SoftUpdate``."""
-    cfg.validate()
     if cfg.kind == "soft":
         return SoftUpdate(loss_module, tau=cfg.tau)
     return PeriodicSoftUpdate(loss_module, tau=cfg.tau, actor_period=cfg.fa,

@@ -32,6 +32,8 @@ from tensordict.utils import NestedKey
 from torchrl.data import Unbounded
 from torchrl.envs import TensorDictPrimer
 
+from buv.validation import check, join, number
+
 GAIN_NAMES = ("p_r", "i_r", "d_r", "p_x", "i_x", "d_x")
 WEIGHT_NAMES = ("rho_r1", "rho_r2", "rho_x1", "rho_x2")
 STATE_DIM = 5  # int_dpsi, int_dx, prev_dpsi, prev_dx, has_prev
@@ -64,19 +66,16 @@ class PIDConfig:
     int_limit_r: float = 1.0  # [rad s]: anti-windup clamp, |int dpsi dt| <= int_limit_r
     int_limit_x: float = 0.5  # [m s]: anti-windup clamp, |int dx dt| <= int_limit_x
 
-    def validate(self) -> None:
+    def validate(self, prefix: str = "pid") -> None:
         for name in GAIN_NAMES + WEIGHT_NAMES:
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-                raise ValueError(
-                    f"pid.{name}={v!r} is not allowed: pid.{name} must be a finite number >= 0 "
-                    "(the controller fixes the sign convention; a negative value is positive "
-                    "feedback)")
+            number(join(prefix, name), getattr(self, name), lo=0,
+                   unit="(the controller fixes the sign convention; a negative value is "
+                   "positive feedback)")
         for name in ("int_limit_r", "int_limit_x"):
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and not math.isnan(v) and v > 0):
-                raise ValueError(f"pid.{name}={v!r} is not allowed: pid.{name} must be a number "
-                                 "> 0 (inf disables the anti-windup clamp)")
+            check(join(prefix, name), v, isinstance(v, (int, float)) and not isinstance(v, bool)
+                  and not math.isnan(v) and v > 0, "a number > 0 (inf disables the anti-windup "
+                  "clamp)")
 
     def gains(self) -> list[float]:
         """[P_r, I_r, D_r, P_x, I_x, D_x]."""
@@ -113,7 +112,6 @@ class PIDSupervisor(TensorDictModuleBase):
                  out_key: NestedKey = "pid_action", gains: torch.Tensor | None = None):
         super().__init__()
         config = PIDConfig() if config is None else config
-        config.validate()
         if not (math.isfinite(control_dt) and control_dt > 0):
             raise ValueError(f"control_dt={control_dt!r} is not allowed: control_dt must be a "
                              "finite number > 0 [s]")

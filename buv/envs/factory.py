@@ -26,6 +26,7 @@ from buv.transforms import (
     TrackingReward,
     TrackingState,
 )
+from buv.validation import ConfigError, join
 
 
 @dataclass
@@ -39,13 +40,17 @@ class EnvConfig:
     shaping: ShapingConfig = field(default_factory=ShapingConfig)
     disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
 
-    def validate(self) -> None:
-        self.sim.validate()
-        self.task.validate()
-        self.observation.validate()
-        self.reward.validate()
-        self.shaping.validate()
-        self.disturbance.validate()
+    def validate(self, prefix: str = "") -> None:
+        """Every section (keys under ``prefix``: "" for ``make_env``'s keyword arguments, "env"
+        in the training config), then the plant's RK4 stability with the pushes it will get."""
+        self.task.validate(join(prefix, "task"))
+        self.observation.validate(join(prefix, "observation"))
+        self.reward.validate(join(prefix, "reward"))
+        self.shaping.validate(join(prefix, "shaping"))
+        self.disturbance.validate(join(prefix, "disturbance"))
+        push = self.disturbance.push
+        self.sim.validate(join(prefix, "sim"), *((push.force, push.moment) if push.enabled
+                                                 else (0.0, 0.0)))
 
 
 def _dotted_to_nested(overrides: Mapping[str, Any]) -> dict:
@@ -83,7 +88,7 @@ def env_config(cfg: EnvConfig | Mapping | DictConfig | None = None, **overrides)
     try:
         merged = OmegaConf.merge(*parts)
     except Exception as err:  # omegaconf's errors name the full key
-        raise ValueError(f"invalid env config: {err}") from err
+        raise ConfigError(f"invalid env config: {err}") from err
     out: EnvConfig = OmegaConf.to_object(merged)
     out.validate()
     return out

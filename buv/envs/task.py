@@ -5,8 +5,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from buv.sim.params import _require
 from buv.sim.target import TargetConfig
+from buv.validation import check, choice, integer, join, number, positive
 
 START_MODES = ("random", "fixed")
 
@@ -32,13 +32,17 @@ class StartConfig:
     y_min: float = -0.3  # [m] random mode: vehicle y range
     y_max: float = 0.3  # [m]
 
-    def validate(self) -> None:
-        _require(self.mode in START_MODES, "task.start.mode", self.mode, f"one of {START_MODES}")
-        _require(len(self.fixed_mm) > 0 and all(len(p) == 2 for p in self.fixed_mm),
-                 "task.start.fixed_mm", self.fixed_mm, "a non-empty list of [x, y] pairs in mm")
-        _require(self.x_min <= self.x_max, "task.start.x_min", self.x_min, f"<= x_max={self.x_max}")
-        _require(self.y_min <= self.y_max, "task.start.y_min", self.y_min, f"<= y_max={self.y_max}")
-        _require(self.heading_jitter >= 0, "task.start.heading_jitter", self.heading_jitter, ">= 0")
+    def validate(self, prefix: str = "task.start") -> None:
+        choice(join(prefix, "mode"), self.mode, START_MODES)
+        check(join(prefix, "fixed_mm"), self.fixed_mm, len(self.fixed_mm) > 0 and all(
+            len(p) == 2 and all(math.isfinite(c) for c in p) for p in self.fixed_mm),
+              "a non-empty list of finite [x, y] pairs in mm")
+        number(join(prefix, "heading"), self.heading, unit="[rad]")
+        number(join(prefix, "heading_jitter"), self.heading_jitter, lo=0, unit="[rad]")
+        for lo, hi in (("x_min", "x_max"), ("y_min", "y_max")):
+            number(join(prefix, hi), getattr(self, hi), unit="[m]")
+            number(join(prefix, lo), getattr(self, lo), hi=getattr(self, hi),
+                   unit=f"[m] ({hi} bounds it)")
 
 
 @dataclass
@@ -52,12 +56,12 @@ class TaskConfig:
     max_steps: int = 200  # control steps before truncation
     lost_time: float = 2.0  # [s] target out of view longer than this terminates the episode
 
-    def validate(self) -> None:
-        self.target.validate()
-        self.start.validate()
-        _require(len(self.workspace_center_mm) == 2, "task.workspace_center_mm",
-                 self.workspace_center_mm, "[x, y] in mm")
-        _require(self.tolerance_mm > 0, "task.tolerance_mm", self.tolerance_mm, "> 0 [mm]")
-        _require(isinstance(self.max_steps, int) and self.max_steps > 0, "task.max_steps",
-                 self.max_steps, "an int >= 1")
-        _require(self.lost_time >= 0, "task.lost_time", self.lost_time, ">= 0 [s]")
+    def validate(self, prefix: str = "task") -> None:
+        self.target.validate(join(prefix, "target"))
+        self.start.validate(join(prefix, "start"))
+        check(join(prefix, "workspace_center_mm"), self.workspace_center_mm,
+              len(self.workspace_center_mm) == 2
+              and all(math.isfinite(c) for c in self.workspace_center_mm), "finite [x, y] in mm")
+        positive(join(prefix, "tolerance_mm"), self.tolerance_mm, unit="[mm]")
+        integer(join(prefix, "max_steps"), self.max_steps, 1)
+        number(join(prefix, "lost_time"), self.lost_time, lo=0, unit="[s]")

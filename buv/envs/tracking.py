@@ -58,8 +58,6 @@ class BUVTrackingEnv(EnvBase):
             raise ValueError(f"num_envs={num_envs!r} is not allowed: num_envs must be an int >= 1")
         sim = SimConfig() if sim is None else sim
         task = TaskConfig() if task is None else task
-        sim.validate()
-        task.validate()
         super().__init__(device=device, batch_size=torch.Size([int(num_envs)]))
         self.sim_cfg, self.task = sim, task
         self.num_envs = num_envs = int(num_envs)

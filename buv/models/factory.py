@@ -19,6 +19,7 @@ from torchrl.modules import Actor, ProbabilisticActor, TanhNormal, ValueOperator
 
 from buv.algorithms.config import ALGORITHMS
 from buv.models.networks import FusionCritic, actor_trunk, deterministic_actor_net
+from buv.validation import check, integer, join, positive
 
 STOCHASTIC_ALGORITHMS = ("sac",)  # algorithms whose actor is a TanhNormal ProbabilisticActor
 
@@ -35,19 +36,15 @@ class ModelConfig:
     sac_scale_mapping: str = "biased_softplus_1.0"  # SAC only (ours): std = softplus(x + b) + lb
     sac_scale_lb: float = 1e-4  # SAC only (ours): lower bound on the pre-tanh std
 
-    def validate(self) -> None:
+    def validate(self, prefix: str = "model") -> None:
         for name in ("obs_dim", "action_dim", "critic_embed"):
-            v = getattr(self, name)
-            if not (isinstance(v, int) and v >= 1):
-                raise ValueError(f"model.{name}={v!r} is not allowed: must be an integer >= 1")
+            integer(join(prefix, name), getattr(self, name), 1)
         for name in ("actor_hidden", "critic_hidden"):
             v = list(getattr(self, name))
-            if not v or not all(isinstance(w, int) and w >= 1 for w in v):
-                raise ValueError(f"model.{name}={v!r} is not allowed: must be a non-empty list "
-                                 "of integers >= 1")
-        if not self.sac_scale_lb > 0:
-            raise ValueError(f"model.sac_scale_lb={self.sac_scale_lb!r} is not allowed: must "
-                             "be > 0")
+            check(join(prefix, name), v, bool(v) and all(
+                isinstance(w, int) and not isinstance(w, bool) and w >= 1 for w in v),
+                  "a non-empty list of integers >= 1")
+        positive(join(prefix, "sac_scale_lb"), self.sac_scale_lb)
 
 
 def _check_algo(algo: str) -> str:
@@ -89,7 +86,6 @@ def make_actor(algo: str, cfg: ModelConfig | None = None, action_spec: TensorSpe
     """
     algo = _check_algo(algo)
     cfg = ModelConfig() if cfg is None else cfg
-    cfg.validate()
     spec = (Bounded(low=-1.0, high=1.0, shape=(cfg.action_dim,)) if action_spec is None
             else unbatched_action_spec(action_spec, cfg.action_dim))
     spec = spec.to(device)
@@ -116,7 +112,6 @@ def make_critic(algo: str, cfg: ModelConfig | None = None,
     (``num_qvalue_nets=2``, see ``buv.algorithms.losses``)."""
     _check_algo(algo)
     cfg = ModelConfig() if cfg is None else cfg
-    cfg.validate()
     net = FusionCritic(cfg.obs_dim, cfg.action_dim, cfg.critic_embed, cfg.critic_hidden)
     return ValueOperator(net.to(device), in_keys=["observation", "action"],
                          out_keys=["state_action_value"])

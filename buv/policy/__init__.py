@@ -90,8 +90,6 @@ def make_exploration_policy(actor: TensorDictModuleBase,
     """
     exploration_cfg = ExplorationConfig() if exploration_cfg is None else exploration_cfg
     supervision_cfg = SupervisionConfig() if supervision_cfg is None else supervision_cfg
-    exploration_cfg.validate()
-    supervision_cfg.validate()
     if supervision_cfg.enabled and pid is None:
         raise ValueError("supervision.enabled=True needs the PID supervisor: pass "
                          "pid=PIDSupervisor(...) (writes 'pid_action'), or set "

@@ -24,6 +24,8 @@ from tensordict.nn import TensorDictModuleBase
 from tensordict.utils import NestedKey
 from torchrl.envs.utils import ExplorationType, exploration_type
 
+from buv.validation import choice, join, number
+
 NOISE_KINDS = ("decay", "none")  # eq. 20's decaying Gaussian, or no added noise
 SCHEDULE_UNITS = ("frames", "episodes")  # what the schedules' t counts
 
@@ -34,14 +36,6 @@ def exploring() -> bool:
     return exploration_type() in (ExplorationType.RANDOM, None)
 
 
-def _check_unit(key: str, unit: str) -> None:
-    if unit not in SCHEDULE_UNITS:
-        raise ValueError(f"{key}={unit!r} is not allowed: {key} must be one of {SCHEDULE_UNITS}")
-
-
-def _check_decay(key: str, v) -> None:
-    if not (isinstance(v, (int, float)) and 0 < v <= 1):
-        raise ValueError(f"{key}={v!r} is not allowed: {key} must be in (0, 1]")
 
 
 @dataclass
@@ -54,17 +48,12 @@ class ExplorationConfig:
     floor: float = 0.1  # eq. 20's 0.01: lower bound on c_t [action units]
     unit: str = "frames"  # what t counts: "frames" (vehicle steps) or "episodes"
 
-    def validate(self) -> None:
-        if self.kind not in NOISE_KINDS:
-            raise ValueError(f"exploration.kind={self.kind!r} is not allowed: "
-                             f"exploration.kind must be one of {NOISE_KINDS}")
+    def validate(self, prefix: str = "exploration") -> None:
+        choice(join(prefix, "kind"), self.kind, NOISE_KINDS)
         for name in ("c0", "floor"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-                raise ValueError(f"exploration.{name}={v!r} is not allowed: must be a finite "
-                                 "number >= 0")
-        _check_decay("exploration.decay", self.decay)
-        _check_unit("exploration.unit", self.unit)
+            number(join(prefix, name), getattr(self, name), lo=0, unit="[action units]")
+        number(join(prefix, "decay"), self.decay, 0, 1, lo_open=True)
+        choice(join(prefix, "unit"), self.unit, SCHEDULE_UNITS)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -76,7 +65,6 @@ class ScheduleCounter(TensorDictModuleBase):
 
     def __init__(self, unit: str, seed: int, device: torch.device | str | None = None):
         super().__init__()
-        _check_unit("unit", unit)
         self.unit = unit
         device = torch.device("cpu" if device is None else device)
         self.register_buffer("t", torch.zeros((), dtype=torch.int64, device=device))
@@ -110,7 +98,6 @@ class DecayingGaussianNoise(ScheduleCounter):
                  unit: str = "frames", *, seed: int = 0, device: torch.device | str | None = None,
                  action_key: NestedKey = "action", low: float = -1.0, high: float = 1.0):
         super().__init__(unit, seed, device)
-        _check_decay("decay", decay)
         self.c0, self.decay, self.floor = float(c0), float(decay), float(floor)
         self.low, self.high = float(low), float(high)
         self.action_key = action_key
@@ -120,7 +107,6 @@ class DecayingGaussianNoise(ScheduleCounter):
     @classmethod
     def from_config(cls, cfg: ExplorationConfig, *, seed: int = 0,
                     device: torch.device | str | None = None) -> DecayingGaussianNoise:
-        cfg.validate()
         return cls(cfg.c0, cfg.decay, cfg.floor, cfg.unit, seed=seed, device=device)
 
     def std(self) -> torch.Tensor:

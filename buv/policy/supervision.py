@@ -24,7 +24,8 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
 
-from buv.policy.exploration import ScheduleCounter, _check_decay, _check_unit, exploring
+from buv.policy.exploration import SCHEDULE_UNITS, ScheduleCounter, exploring
+from buv.validation import choice, join, number
 
 
 @dataclass
@@ -38,18 +39,12 @@ class SupervisionConfig:
     unit: str = "frames"  # what t counts: "frames" (vehicle steps) or "episodes"
     aux_weight: float = 0.0  # ours, not the paper's: weight of ||pi(s) - a_pid||^2 (0 = off)
 
-    def validate(self) -> None:
+    def validate(self, prefix: str = "supervision") -> None:
         for name in ("pro0", "floor"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and 0 <= v <= 1):
-                raise ValueError(f"supervision.{name}={v!r} is not allowed: supervision.{name} "
-                                 "must be in [0, 1]")
-        _check_decay("supervision.decay", self.decay)
-        _check_unit("supervision.unit", self.unit)
-        if not (isinstance(self.aux_weight, (int, float)) and math.isfinite(self.aux_weight)
-                and self.aux_weight >= 0):
-            raise ValueError(f"supervision.aux_weight={self.aux_weight!r} is not allowed: must "
-                             "be a finite number >= 0")
+            number(join(prefix, name), getattr(self, name), 0, 1, unit="(a probability)")
+        number(join(prefix, "decay"), self.decay, 0, 1, lo_open=True)
+        choice(join(prefix, "unit"), self.unit, SCHEDULE_UNITS)
+        number(join(prefix, "aux_weight"), self.aux_weight, lo=0)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -67,7 +62,6 @@ class SupervisionMixer(ScheduleCounter):
                  device: torch.device | str | None = None, action_key: NestedKey = "action",
                  pid_key: NestedKey = "pid_action", out_key: NestedKey = "supervised"):
         super().__init__(unit, seed, device)
-        _check_decay("decay", decay)
         self.enabled = bool(enabled)
         self.pro0, self.decay, self.floor = float(pro0), float(decay), float(floor)
         self.action_key, self.pid_key, self.out_key = action_key, pid_key, out_key
@@ -77,7 +71,6 @@ class SupervisionMixer(ScheduleCounter):
     @classmethod
     def from_config(cls, cfg: SupervisionConfig, *, seed: int = 0,
                     device: torch.device | str | None = None) -> SupervisionMixer:
-        cfg.validate()
         return cls(cfg.pro0, cfg.decay, cfg.floor, cfg.unit, enabled=cfg.enabled, seed=seed,
                    device=device)
 

@@ -8,13 +8,9 @@ defaults for Hydra; a test keeps the two equal.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field, fields
 
-
-def _require(cond: bool, name: str, value, allowed: str) -> None:
-    if not cond:
-        raise ValueError(f"{name}={value!r} is not allowed: {name} must be {allowed}")
+from buv.validation import check, join, number, positive
 
 
 @dataclass
@@ -37,17 +33,13 @@ class VehicleParams:
     k_a: float = 0.0  # K_a [N s/m], optional inflow loss: T -= K_a |f| u
     fin_lag: float = 0.5  # T_f [s], first-order time constant of the fin frequency
 
-    def validate(self) -> None:
+    def validate(self, prefix: str = "sim.vehicle") -> None:
         for name in ("mass", "inertia_z", "fin_offset", "k_f", "fin_lag"):
-            v = getattr(self, name)
-            _require(math.isfinite(v) and v > 0, f"sim.vehicle.{name}", v, "a finite number > 0")
+            positive(join(prefix, name), getattr(self, name))
         for name in ("x_udot", "y_vdot", "n_rdot", "x_u", "y_v", "n_r", "x_uu", "y_vv", "n_rr"):
-            v = getattr(self, name)
-            _require(math.isfinite(v) and v <= 0, f"sim.vehicle.{name}", v,
-                     "a finite number <= 0 (Fossen sign convention: added mass and damping "
-                     "derivatives are negative)")
-        _require(math.isfinite(self.k_a) and self.k_a >= 0, "sim.vehicle.k_a", self.k_a,
-                 "a finite number >= 0")
+            number(join(prefix, name), getattr(self, name), hi=0,
+                   unit="(Fossen sign convention: added mass and damping derivatives are negative)")
+        number(join(prefix, "k_a"), self.k_a, lo=0)
 
     def names(self) -> list[str]:
         return [f.name for f in fields(self)]
@@ -65,12 +57,12 @@ class RandomizationConfig:
     fin_lag_max: float = 0.8  # [s] upper bound of the fin time constant
     fin_mismatch: float = 0.1  # relative left/right thrust mismatch (each fin independently)
 
-    def validate(self) -> None:
+    def validate(self, prefix: str = "sim.randomization") -> None:
         for name in ("k_f", "damping", "added_mass", "fin_mismatch"):
-            v = getattr(self, name)
-            _require(0 <= v < 1, f"sim.randomization.{name}", v, "in [0, 1)")
-        _require(0 < self.fin_lag_min <= self.fin_lag_max, "sim.randomization.fin_lag_min", self.fin_lag_min,
-                 f"> 0 and <= fin_lag_max={self.fin_lag_max}")
+            number(join(prefix, name), getattr(self, name), 0, 1, hi_open=True)
+        positive(join(prefix, "fin_lag_max"), self.fin_lag_max, unit="[s]")
+        number(join(prefix, "fin_lag_min"), self.fin_lag_min, 0, self.fin_lag_max, lo_open=True,
+               unit="[s] (fin_lag_max bounds it)")
 
 
 @dataclass
@@ -81,12 +73,12 @@ class CameraConfig:
     max_range: float = 1.5  # [m] farthest distance
     half_angle_deg: float = 50.0  # [deg] half of the horizontal field of view
 
-    def validate(self) -> None:
-        _require(self.min_range >= 0, "sim.camera.min_range", self.min_range, ">= 0")
-        _require(self.max_range > self.min_range, "sim.camera.max_range", self.max_range,
-                 f"> min_range={self.min_range}")
-        _require(0 < self.half_angle_deg <= 180, "sim.camera.half_angle_deg", self.half_angle_deg,
-                 "in (0, 180]")
+    def validate(self, prefix: str = "sim.camera") -> None:
+        number(join(prefix, "min_range"), self.min_range, lo=0, unit="[m]")
+        number(join(prefix, "max_range"), self.max_range, lo=self.min_range, lo_open=True,
+               unit="[m] (min_range bounds it)")
+        number(join(prefix, "half_angle_deg"), self.half_angle_deg, 0, 180, lo_open=True,
+               unit="[deg]")
 
 
 @dataclass
@@ -104,16 +96,20 @@ class SimConfig:
     def substeps(self) -> int:
         return max(1, round(self.control_dt / self.physics_dt))
 
-    def validate(self) -> None:
-        self.vehicle.validate()
-        self.randomization.validate()
-        self.camera.validate()
-        _require(math.isfinite(self.physics_dt) and self.physics_dt > 0, "sim.physics_dt",
-                 self.physics_dt, "a finite number > 0 [s]")
-        _require(math.isfinite(self.control_dt) and self.control_dt > 0, "sim.control_dt",
-                 self.control_dt, "a finite number > 0 [s]")
-        _require(self.control_dt >= self.physics_dt, "sim.control_dt", self.control_dt,
-                 f">= physics_dt={self.physics_dt}")
+    def validate(self, prefix: str = "sim", push_force: float = 0.0,
+                 push_moment: float = 0.0) -> None:
+        """Each value, then whether RK4 at ``physics_dt`` is stable for this plant (with its
+        randomisation ranges and pushes up to ``push_force`` [N] / ``push_moment`` [N m]; see
+        ``buv.sim.stability``)."""
+        from buv.sim.stability import check_rk4_stable
+
+        self.vehicle.validate(join(prefix, "vehicle"))
+        self.randomization.validate(join(prefix, "randomization"))
+        self.camera.validate(join(prefix, "camera"))
+        positive(join(prefix, "physics_dt"), self.physics_dt, unit="[s]")
+        number(join(prefix, "control_dt"), self.control_dt, lo=self.physics_dt,
+               unit=f"[s] (>= physics_dt={self.physics_dt})")
         ratio = self.control_dt / self.physics_dt
-        _require(abs(ratio - round(ratio)) < 1e-6, "sim.control_dt", self.control_dt,
-                 f"an integer multiple of physics_dt={self.physics_dt}")
+        check(join(prefix, "control_dt"), self.control_dt, abs(ratio - round(ratio)) < 1e-6,
+              f"a whole multiple of physics_dt={self.physics_dt} (RK4 substeps per control step)")
+        check_rk4_stable(self, prefix, push_force, push_moment)

@@ -22,7 +22,6 @@ class BUVSimulator:
 
     def __init__(self, cfg: SimConfig, target: TargetConfig, num_envs: int,
                  device: torch.device | str = "cpu", dtype=torch.float32):
-        cfg.validate()
         if isinstance(num_envs, bool) or not isinstance(num_envs, numbers.Integral) or num_envs <= 0:
             raise ValueError(f"num_envs={num_envs!r} is not allowed: num_envs must be an int >= 1")
         self.cfg = cfg

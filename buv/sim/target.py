@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import torch
 
-from buv.sim.params import _require
+from buv.validation import choice, join, number, positive
 
 TARGET_KINDS = ("static", "line", "random_walk")
 
@@ -24,24 +24,23 @@ class TargetConfig:
     walk_tau: float = 5.0  # [s] random_walk: velocity mean-reversion time
     max_speed: float = 0.08  # [m/s] random_walk: speed cap (the vehicle tops out near 0.15 m/s)
 
-    def validate(self) -> None:
-        _require(self.kind in TARGET_KINDS, "task.target.kind", self.kind, f"one of {TARGET_KINDS}")
-        _require(self.speed >= 0, "task.target.speed", self.speed, ">= 0 [m/s]")
-        _require(self.direction_min_deg <= self.direction_max_deg, "task.target.direction_min_deg",
-                 self.direction_min_deg, f"<= direction_max_deg={self.direction_max_deg}")
-        _require(self.walk_std >= 0, "task.target.walk_std", self.walk_std, ">= 0")
-        _require(self.walk_tau > 0, "task.target.walk_tau", self.walk_tau, "> 0 [s]")
-        _require(self.max_speed > 0, "task.target.max_speed", self.max_speed, "> 0 [m/s]")
-        if self.kind == "random_walk":
-            _require(self.speed <= self.max_speed, "task.target.speed", self.speed,
-                     f"<= max_speed={self.max_speed} for a random walk")
+    def validate(self, prefix: str = "task.target") -> None:
+        choice(join(prefix, "kind"), self.kind, TARGET_KINDS)
+        positive(join(prefix, "max_speed"), self.max_speed, unit="[m/s]")
+        hi = self.max_speed if self.kind == "random_walk" else None
+        number(join(prefix, "speed"), self.speed, lo=0, hi=hi,
+               unit="[m/s]" + (" (max_speed bounds a random walk)" if hi is not None else ""))
+        number(join(prefix, "direction_max_deg"), self.direction_max_deg, unit="[deg]")
+        number(join(prefix, "direction_min_deg"), self.direction_min_deg,
+               hi=self.direction_max_deg, unit="[deg] (direction_max_deg bounds it)")
+        number(join(prefix, "walk_std"), self.walk_std, lo=0)
+        positive(join(prefix, "walk_tau"), self.walk_tau, unit="[s]")
 
 
 class TargetMotion:
     """Positions ``pos`` [N, 2] and velocities ``vel`` [N, 2] of N targets (world frame, m)."""
 
     def __init__(self, cfg: TargetConfig, num_envs: int, device=None, dtype=torch.float32):
-        cfg.validate()
         self.cfg = cfg
         self.pos = torch.zeros(num_envs, 2, device=device, dtype=dtype)
         self.vel = torch.zeros(num_envs, 2, device=device, dtype=dtype)

@@ -40,9 +40,6 @@ class WarmupPolicy(TensorDictModuleBase):
 
     def __init__(self, policy, mode: str, pid: PIDSupervisor | None = None):
         super().__init__()
-        if mode not in INIT_POLICIES:
-            raise ValueError(f"collector.init_policy={mode!r} is not allowed: must be one of "
-                             f"{INIT_POLICIES}")
         self.policy, self.mode, self.pid = policy, mode, pid
         self.in_keys = list(getattr(policy, "in_keys", [])) + (list(pid.in_keys) if pid else [])
         self.out_keys = list(dict.fromkeys([*getattr(policy, "out_keys", []), "action", "supervised"]))

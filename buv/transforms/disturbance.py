@@ -16,14 +16,13 @@ from tensordict import TensorDictBase
 from torchrl.data import Bounded, Composite
 from torchrl.envs import Transform
 
-from buv.sim.params import _require
 from buv.transforms._common import EventClock, reset_mask
+from buv.validation import integer, join, number
 
 
 def _validate_event(prefix: str, prob: float, duration: int) -> None:
-    _require(0 <= prob <= 1, f"{prefix}.prob", prob, "a probability in [0, 1]")
-    _require(isinstance(duration, int) and duration >= 1, f"{prefix}.duration", duration,
-             "an int >= 1 [control steps]")
+    number(join(prefix, "prob"), prob, 0, 1, unit="(a probability per control step)")
+    integer(join(prefix, "duration"), duration, 1)
 
 
 @dataclass
@@ -35,9 +34,9 @@ class StateDisturbanceConfig:
     duration: int = 4  # [control steps] length of an event; fresh noise every step of it
     std_mm: float = 50.0  # [mm] std of the noise on x_o and y_o (the paper's 50 mm)
 
-    def validate(self) -> None:
-        _validate_event("disturbance.state", self.prob, self.duration)
-        _require(self.std_mm >= 0, "disturbance.state.std_mm", self.std_mm, ">= 0 [mm]")
+    def validate(self, prefix: str = "disturbance.state") -> None:
+        _validate_event(prefix, self.prob, self.duration)
+        number(join(prefix, "std_mm"), self.std_mm, lo=0, unit="[mm]")
 
 
 @dataclass
@@ -50,9 +49,9 @@ class ControlDisturbanceConfig:
     duration: int = 4  # [control steps]
     std: float = 0.5  # std of the noise added to each fin frequency (then clipped to [-1, 1])
 
-    def validate(self) -> None:
-        _validate_event("disturbance.control", self.prob, self.duration)
-        _require(self.std >= 0, "disturbance.control.std", self.std, ">= 0")
+    def validate(self, prefix: str = "disturbance.control") -> None:
+        _validate_event(prefix, self.prob, self.duration)
+        number(join(prefix, "std"), self.std, lo=0)
 
 
 @dataclass
@@ -65,10 +64,10 @@ class PushConfig:
     force: float = 1.0  # [N] force magnitude, in a uniformly random body-frame direction
     moment: float = 0.1  # [N m] yaw moment, uniform in [-moment, moment]
 
-    def validate(self) -> None:
-        _validate_event("disturbance.push", self.prob, self.duration)
-        _require(self.force >= 0, "disturbance.push.force", self.force, ">= 0 [N]")
-        _require(self.moment >= 0, "disturbance.push.moment", self.moment, ">= 0 [N m]")
+    def validate(self, prefix: str = "disturbance.push") -> None:
+        _validate_event(prefix, self.prob, self.duration)
+        number(join(prefix, "force"), self.force, lo=0, unit="[N]")
+        number(join(prefix, "moment"), self.moment, lo=0, unit="[N m]")
 
 
 @dataclass
@@ -77,10 +76,10 @@ class DisturbanceConfig:
     control: ControlDisturbanceConfig = field(default_factory=ControlDisturbanceConfig)
     push: PushConfig = field(default_factory=PushConfig)
 
-    def validate(self) -> None:
-        self.state.validate()
-        self.control.validate()
-        self.push.validate()
+    def validate(self, prefix: str = "disturbance") -> None:
+        self.state.validate(join(prefix, "state"))
+        self.control.validate(join(prefix, "control"))
+        self.push.validate(join(prefix, "push"))
 
 
 def _flag_spec(spec: Composite, key: str) -> None:
@@ -117,7 +116,6 @@ class StateDisturbance(_EventTransform):
     flag_key = "state_disturbance_active"
 
     def __init__(self, cfg: StateDisturbanceConfig, seed: int | None = None):
-        cfg.validate()
         super().__init__(cfg.prob, cfg.duration, seed, in_keys=["target_body"], out_keys=["target_body"])
         self.std = cfg.std_mm / 1000.0
 
@@ -139,7 +137,6 @@ class ControlDisturbance(_EventTransform):
     flag_key = "control_disturbance_active"
 
     def __init__(self, cfg: ControlDisturbanceConfig, seed: int | None = None, action_key: str = "action"):
-        cfg.validate()
         super().__init__(cfg.prob, cfg.duration, seed, in_keys_inv=[action_key], out_keys_inv=[action_key])
         self.std = cfg.std
 
@@ -161,7 +158,6 @@ class RandomPush(_EventTransform):
     flag_key = "push_active"
 
     def __init__(self, cfg: PushConfig, seed: int | None = None):
-        cfg.validate()
         super().__init__(cfg.prob, cfg.duration, seed, in_keys_inv=[], out_keys_inv=[])
         self.cfg = cfg
         self.wrench: torch.Tensor | None = None

@@ -9,7 +9,7 @@ from tensordict import TensorDictBase
 from torchrl.data import Composite, Unbounded
 from torchrl.envs import Transform
 
-from buv.sim.params import _require
+from buv.validation import check, join, number
 
 COMPONENTS = ("reward_bonus", "reward_heading", "reward_position", "reward_energy", "reward_lost")
 
@@ -24,12 +24,14 @@ class RewardConfig:
     rho3: list[float] = field(default_factory=lambda: [1.0, 1.0])  # rho_3 = diag(u, r) [SI]: energy regulariser on v = [u, r_z]
     lost_penalty: float = -20.0  # added once when the target is lost (termination); ~ -1/(1 - gamma) for gamma 0.95
 
-    def validate(self) -> None:
+    def validate(self, prefix: str = "reward") -> None:
+        number(join(prefix, "r0"), self.r0)
         for name in ("rho1", "rho2"):
-            _require(getattr(self, name) >= 0, f"reward.{name}", getattr(self, name), ">= 0")
-        _require(len(self.rho3) == 2 and all(w >= 0 for w in self.rho3), "reward.rho3", self.rho3,
-                 "two weights >= 0 for u^2 and r^2")
-        _require(self.lost_penalty <= 0, "reward.lost_penalty", self.lost_penalty, "<= 0")
+            number(join(prefix, name), getattr(self, name), lo=0)
+        check(join(prefix, "rho3"), self.rho3,
+              len(self.rho3) == 2 and all(0 <= w < float("inf") for w in self.rho3),
+              "two finite weights >= 0 for u^2 and r^2")
+        number(join(prefix, "lost_penalty"), self.lost_penalty, hi=0)
 
 
 class TrackingReward(Transform):
@@ -39,7 +41,6 @@ class TrackingReward(Transform):
 
     def __init__(self, workspace_center: tuple[float, float], cfg: RewardConfig | None = None):
         cfg = RewardConfig() if cfg is None else cfg
-        cfg.validate()
         super().__init__(in_keys=["target_body", "vehicle_velocity", "in_tolerance", "terminated"],
                          out_keys=["reward"])
         self.cfg = cfg

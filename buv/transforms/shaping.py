@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import torch
 from torchrl.envs import Transform
 
-from buv.sim.params import _require
+from buv.validation import join, positive
 
 
 @dataclass
@@ -20,9 +20,9 @@ class ShapingConfig:
     b: float = 5.0  # Gompertz b (eq. 21)
     quantum: float = 0.1  # the fins' frequency precision
 
-    def validate(self) -> None:
+    def validate(self, prefix: str = "shaping") -> None:
         for name in ("k", "a", "b", "quantum"):
-            _require(getattr(self, name) > 0, f"shaping.{name}", getattr(self, name), "> 0")
+            positive(join(prefix, name), getattr(self, name))
 
 
 def round_half_away(x: torch.Tensor) -> torch.Tensor:
@@ -47,7 +47,6 @@ class GompertzShaping(Transform):
 
     def __init__(self, cfg: ShapingConfig | None = None, action_key: str = "action"):
         cfg = ShapingConfig() if cfg is None else cfg
-        cfg.validate()
         super().__init__(in_keys_inv=[action_key], out_keys_inv=[action_key])
         self.cfg = cfg
 

@@ -9,7 +9,7 @@ from tensordict import TensorDictBase
 from torchrl.data import Composite, Unbounded
 from torchrl.envs import Transform
 
-from buv.sim.params import _require
+from buv.validation import check, join
 
 
 @dataclass
@@ -18,9 +18,10 @@ class ObservationConfig:
 
     scale: list[float] = field(default_factory=lambda: [0.4, 0.3, 0.8, 0.15, 0.4])  # dx [m], dy [m], dpsi [rad], u [m/s], r [rad/s]
 
-    def validate(self) -> None:
-        _require(len(self.scale) == 5 and all(s > 0 for s in self.scale), "observation.scale",
-                 self.scale, "five positive numbers for dx, dy, dpsi, u, r")
+    def validate(self, prefix: str = "observation") -> None:
+        check(join(prefix, "scale"), self.scale,
+              len(self.scale) == 5 and all(0 < s < float("inf") for s in self.scale),
+              "five finite numbers > 0 for dx, dy, dpsi, u, r")
 
 
 class TrackingState(Transform):
@@ -34,7 +35,6 @@ class TrackingState(Transform):
     def __init__(self, workspace_center: tuple[float, float], tolerance: float,
                  cfg: ObservationConfig | None = None, out_key: str = "observation"):
         cfg = ObservationConfig() if cfg is None else cfg
-        cfg.validate()
         super().__init__(in_keys=["target_body", "vehicle_velocity"], out_keys=[out_key])
         self.register_buffer("p_c", torch.tensor(workspace_center, dtype=torch.float32))
         self.register_buffer("inv_scale", 1.0 / torch.tensor(cfg.scale, dtype=torch.float32))
