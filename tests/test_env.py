@@ -173,3 +173,47 @@ def test_nested_and_dotted_overrides_merge():
     env = buv.make_env(1, task={"max_steps": 9}, **{"task.lost_time": 0.5, "task.start.mode": "fixed"})
     ec = env.env_config
     assert (ec.task.max_steps, ec.task.lost_time, ec.task.start.mode) == (9, 0.5, "fixed")
+
+
+def test_partial_reset_merge_is_torchrls_generic_merge():
+    """make_env's lean merge of reset rows gives what TorchRL's ``TensorDict.where(pad=0)`` merge
+    gives, with entries only one side has and a nested tensordict."""
+    from torchrl.envs.utils import _update_during_reset
+
+    from buv.envs.factory import merge_reset_rows
+
+    n, g = 6, torch.Generator().manual_seed(0)
+
+    def td(*keys):
+        out = TensorDict({k: torch.randn(n, 3, generator=g) for k in keys}, [n])
+        out["count"] = torch.randint(0, 9, (n, 1), generator=g)
+        out["nested"] = TensorDict({"x": torch.randn(n, 1, generator=g)}, [n])
+        return out
+
+    running, fresh = td("a", "only_running"), td("a", "only_reset")
+    reset = torch.tensor([True, False, False, True, False, False])
+    want = _update_during_reset(fresh.clone(), running.clone().set("_reset", reset[:, None]),
+                                ["_reset"])
+    got = merge_reset_rows(running.clone(), fresh.clone(), reset)
+    assert set(got.keys(True, True)) == set(want.keys(True, True))
+    for key in want.keys(True, True):
+        torch.testing.assert_close(got[key], want[key], rtol=0, atol=0, msg=str(key))
+
+
+def test_random_starts_from_the_pool_see_the_target_and_follow_the_seed():
+    def starts(seed):
+        env = BUVTrackingEnv(num_envs=8, seed=seed)
+        env.reset()
+        poses = []
+        for i in range(200):  # partial resets of one vehicle each: 200 > the pool of 2 N
+            mask = torch.zeros(8, 1, dtype=torch.bool)
+            mask[i % 8] = True
+            td = env.reset(TensorDict({"_reset": mask}, [8]))
+            assert td["in_view"][i % 8].all()
+            poses.append(td["vehicle_pose"][i % 8])
+        return torch.stack(poses)
+
+    a = starts(1)
+    torch.testing.assert_close(a, starts(1), rtol=0, atol=0)
+    assert not torch.equal(a, starts(2))
+    assert a.unique(dim=0).shape[0] == a.shape[0]  # no start handed out twice

@@ -8,6 +8,7 @@ from typing import Any
 
 import torch
 from omegaconf import DictConfig, OmegaConf
+from tensordict import TensorDict, TensorDictBase
 from torchrl.envs import Compose, RewardSum, Transform, TransformedEnv
 
 from buv.envs.task import TaskConfig
@@ -118,6 +119,49 @@ def mdp_transforms(cfg: EnvConfig, seed: int | None = None) -> list[Transform]:
     return ts
 
 
+class TrackingEnv(TransformedEnv):
+    """The ``TransformedEnv`` that ``make_env`` returns. A partial reset merges the reset
+    vehicles' rows into the running tensordict with one ``torch.where`` per entry -- what TorchRL's
+    generic merge (``TensorDict.where(..., pad=0)``) computes, without its per-key bookkeeping. At
+    large N a few vehicles end on almost every step, so this merge runs on almost every step."""
+
+    def _reset_proc_data(self, tensordict, tensordict_reset):
+        reset = None if tensordict is None else tensordict.get("_reset", None)
+        if (reset is None or self.reset_keys != ["_reset"] or type(tensordict) is not TensorDict
+                or type(tensordict_reset) is not TensorDict):
+            return super()._reset_proc_data(tensordict, tensordict_reset)
+        self._reset_check_done(tensordict, tensordict_reset)
+        del tensordict["_reset"]
+        return merge_reset_rows(tensordict, tensordict_reset, reset.reshape(tensordict.batch_size))
+
+
+def merge_reset_rows(td: TensorDict, td_reset: TensorDictBase, reset: torch.Tensor) -> TensorDict:
+    """``td`` with the rows where ``reset`` [*batch] holds taken from ``td_reset``, in place of
+    ``td``'s entries (``td.where(~reset, other=td_reset, out=td, pad=0)``: an entry only one side
+    has is zero on the other side's rows)."""
+    if bool(reset.all()):
+        return td.update(td_reset)
+    nd = reset.ndim
+    missing = set(td_reset.keys())
+    for key in list(td.keys()):
+        old, new = td._get_str(key, None), td_reset._get_str(key, None)
+        missing.discard(key)
+        if isinstance(old, TensorDictBase) or isinstance(new, TensorDictBase):
+            val = old.where(~reset, other=old.empty() if new is None else new, pad=0)
+        else:
+            cond = reset.reshape(*reset.shape, *(1,) * (old.ndim - nd))
+            val = old.masked_fill(cond, 0) if new is None else torch.where(cond, new, old)
+        td._set_str(key, val, inplace=False, validated=True)
+    for key in missing:
+        new = td_reset._get_str(key, None)
+        if isinstance(new, TensorDictBase):
+            val = new.where(reset, other=new.empty(), pad=0)
+        else:
+            val = new.masked_fill(~reset.reshape(*reset.shape, *(1,) * (new.ndim - nd)), 0)
+        td._set_str(key, val, inplace=False, validated=True)
+    return td
+
+
 def make_env(num_envs: int = 1, *, cfg: EnvConfig | Mapping | DictConfig | None = None,
              device: torch.device | str = "cpu", seed: int | None = None,
              transforms: Sequence[Transform] = (), **overrides) -> TransformedEnv:
@@ -128,6 +172,6 @@ def make_env(num_envs: int = 1, *, cfg: EnvConfig | Mapping | DictConfig | None 
     """
     ec = env_config(cfg, **overrides)
     base = BUVTrackingEnv(ec.sim, ec.task, num_envs=num_envs, device=device, seed=seed)
-    env = TransformedEnv(base, Compose(*mdp_transforms(ec, seed), *transforms))
+    env = TrackingEnv(base, Compose(*mdp_transforms(ec, seed), *transforms))
     env.env_config = ec
     return env

@@ -22,7 +22,9 @@ from torchrl.envs import EnvBase
 
 from buv.envs.task import TaskConfig
 from buv.sim import BUVSimulator, SimConfig
-from buv.sim.camera import in_view
+from buv.sim.camera import in_view, in_view_polar
+from buv.sim.dynamics import F1, F2, PSI, R, U, X
+from buv.sim.simulator import target_body
 
 RAW_KEYS = (
     "vehicle_pose", "vehicle_velocity", "fin_frequency", "fin_command", "target_body",
@@ -49,7 +51,8 @@ class BUVTrackingEnv(EnvBase):
     """
 
     batch_locked = True
-    CANDIDATES = 8  # random starts drawn per reset vehicle for the in-view rejection
+    CANDIDATES = 8  # random starts drawn per candidate slot for the in-view rejection
+    POOL = 256  # random starts are drawn in batches of max(POOL, 2 N) and handed out at resets
 
     def __init__(self, sim: SimConfig | None = None, task: TaskConfig | None = None,
                  num_envs: int = 1, device: torch.device | str = "cpu", seed: int | None = None,
@@ -64,6 +67,7 @@ class BUVTrackingEnv(EnvBase):
         self.check_actions = check_actions
         self.sim = BUVSimulator(sim, task.target, num_envs, self.device)
         self.rng = torch.Generator(device=self.device)
+        self._pool: torch.Tensor | None = None  # random start poses not handed out yet
         self._set_seed(seed)
         dev, f32 = self.device, torch.float32
         self._p_c = torch.tensor(task.workspace_center_mm, device=dev, dtype=f32) / 1000.0
@@ -73,6 +77,11 @@ class BUVTrackingEnv(EnvBase):
         self.step_count = torch.zeros(n, 1, dtype=torch.int64, device=dev)
         self.time_out_of_view = torch.zeros(n, 1, dtype=f32, device=dev)
         self.fin_command = torch.zeros(n, 2, dtype=f32, device=dev)
+        self._false = torch.zeros(n, 1, dtype=torch.bool, device=dev)
+        # One kernel for everything the observation derives from the state when the physics is
+        # compiled too (``sim.compile``); the same function runs eagerly otherwise.
+        self._observe_fn = (torch.compile(observe, dynamic=False, fullgraph=True)
+                            if sim.compile else observe)
         self._make_specs()
 
     # --- specs ------------------------------------------------------------------------------
@@ -108,18 +117,28 @@ class BUVTrackingEnv(EnvBase):
         if seed is None:
             seed = int(torch.empty((), dtype=torch.int64).random_().item())
         self.rng.manual_seed(int(seed))
+        self._pool = None
 
     # --- start states -----------------------------------------------------------------------
     def _start_poses(self, idx: torch.Tensor) -> torch.Tensor:
         """[len(idx), 3] start poses for the vehicles ``idx`` being reset."""
         st = self.task.start
-        m, dev = idx.shape[0], self.device
+        m = idx.shape[0]
         if st.mode == "fixed":
             xy = self._fixed[idx % self._fixed.shape[0]]
-            return torch.cat((xy, torch.full((m, 1), st.heading, device=dev)), -1)
+            return torch.cat((xy, torch.full((m, 1), st.heading, device=self.device)), -1)
+        # Random starts come from a pool drawn in one vectorised pass: a partial reset of a few
+        # vehicles (almost every step at large N) then costs one slice, not a rejection pass.
+        if self._pool is None or self._pool.shape[0] < m:
+            self._pool = self._draw_starts(max(self.POOL, 2 * self.num_envs, m))
+        out, self._pool = self._pool[:m], self._pool[m:]
+        return out
 
-        # Rejection sampling in one pass: CANDIDATES draws per vehicle, keep the first whose
-        # target is in view (a retry round only for the rare vehicle with none).
+    def _draw_starts(self, m: int) -> torch.Tensor:
+        """[m, 3] random start poses whose target is in view, by rejection sampling in one pass:
+        CANDIDATES draws per pose, keep the first that sees the target (a retry round only for
+        the rare pose with none)."""
+        st, dev = self.task.start, self.device
         pose = torch.empty(m, 3, device=dev)
         todo = torch.arange(m, device=dev)
         for _ in range(10):
@@ -146,13 +165,13 @@ class BUVTrackingEnv(EnvBase):
         return in_view(body, self.sim_cfg.camera)
 
     # --- observation ------------------------------------------------------------------------
-    def _observe(self, tb: torch.Tensor, seen: torch.Tensor) -> TensorDict:
-        err = tb[:, :2] - self._p_c
-        in_tol = (err.norm(dim=-1, keepdim=True) < self._tol)
-        return TensorDict({
-            "vehicle_pose": self.sim.pose.contiguous(),
-            "vehicle_velocity": self.sim.velocity.contiguous(),
-            "fin_frequency": self.sim.fins.contiguous(),
+    def _observe(self) -> dict[str, torch.Tensor]:
+        pose, vel, fins, tb, seen, in_tol = self._observe_fn(
+            self.sim.state, self.sim.target.pos, self._p_c, self._tol, self.sim_cfg.camera)
+        return {
+            "vehicle_pose": pose,
+            "vehicle_velocity": vel,
+            "fin_frequency": fins,
             "fin_command": self.fin_command,
             "target_body": tb,
             "target_world": self.sim.target.pos,
@@ -160,31 +179,28 @@ class BUVTrackingEnv(EnvBase):
             "in_tolerance": in_tol,
             "time_out_of_view": self.time_out_of_view,
             "step_count": self.step_count,
-        }, batch_size=self.batch_size, device=self.device)
+        }
 
     # --- EnvBase hooks ----------------------------------------------------------------------
     def _reset(self, tensordict: TensorDictBase | None, **kwargs) -> TensorDictBase:
-        mask = None
-        if tensordict is not None:
-            mask = tensordict.get("_reset", None)
+        n = self.num_envs
+        mask = None if tensordict is None else tensordict.get("_reset", None)
         if mask is None:
-            mask = torch.ones(self.num_envs, dtype=torch.bool, device=self.device)
+            mask = torch.ones(n, dtype=torch.bool, device=self.device)
         else:
-            mask = mask.reshape(self.num_envs)
+            mask = mask.reshape(n)
         idx = mask.nonzero().squeeze(-1)
-        pose = self.sim.pose.clone()
+        pose = torch.zeros(n, 3, device=self.device)
         pose[idx] = self._start_poses(idx)
         self.sim.reset(mask, pose, self.rng)
         m = mask[:, None]
-        self.step_count = torch.where(m, torch.zeros_like(self.step_count), self.step_count)
-        self.time_out_of_view = torch.where(m, torch.zeros_like(self.time_out_of_view),
-                                            self.time_out_of_view)
-        self.fin_command = torch.where(m, torch.zeros_like(self.fin_command), self.fin_command)
-        tb = self.sim.target_body()
-        out = self._observe(tb, self.sim.target_in_view(tb)[:, None])
-        false = torch.zeros(self.num_envs, 1, dtype=torch.bool, device=self.device)
-        out.update({"done": false, "terminated": false.clone(), "truncated": false.clone()})
-        return out
+        self.step_count = self.step_count.masked_fill(m, 0)
+        self.time_out_of_view = self.time_out_of_view.masked_fill(m, 0.0)
+        self.fin_command = self.fin_command.masked_fill(m, 0.0)
+        out = self._observe()
+        out.update(done=self._false.clone(), terminated=self._false.clone(),
+                   truncated=self._false.clone())
+        return TensorDict(out, batch_size=self.batch_size, device=self.device)
 
     def _validate_action(self, action: torch.Tensor) -> None:
         if action.shape != (self.num_envs, 2):
@@ -204,21 +220,26 @@ class BUVTrackingEnv(EnvBase):
         self.sim.step(cmd, tensordict.get("external_wrench", None), self.rng)
         self.fin_command = cmd
         self.step_count = self.step_count + 1
-        tb = self.sim.target_body()
-        seen = self.sim.target_in_view(tb)[:, None]
-        self.time_out_of_view = torch.where(
-            seen, torch.zeros_like(self.time_out_of_view),
-            self.time_out_of_view + self.sim_cfg.control_dt)
-        out = self._observe(tb, seen)
+        out = self._observe()
+        self.time_out_of_view = out["time_out_of_view"] = (
+            self.time_out_of_view + self.sim_cfg.control_dt).masked_fill(out["in_view"], 0.0)
         terminated = self.time_out_of_view > self.task.lost_time + 1e-6
         truncated = self.step_count >= self.task.max_steps
-        out.update({
-            "reward": torch.zeros(self.num_envs, 1, device=self.device),
-            "terminated": terminated,
-            "truncated": truncated,
-            "done": terminated | truncated,
-        })
-        return out
+        out.update(reward=torch.zeros(n := self.num_envs, 1, device=self.device),
+                   terminated=terminated, truncated=truncated, done=terminated | truncated)
+        return TensorDict(out, batch_size=(n,), device=self.device)
+
+
+def observe(state: torch.Tensor, target_pos: torch.Tensor, p_c: torch.Tensor, tol: float,
+            camera) -> tuple[torch.Tensor, ...]:
+    """What the env reports of the simulator ``state`` [8, N] and the targets at ``target_pos``
+    [N, 2]: vehicle pose, velocity and fin frequencies [N, 3|3|2], the target in the body frame
+    [N, 3], whether the camera sees it and whether it is within ``tol`` [m] of ``p_c`` [N, 1]."""
+    tb = target_body(state, target_pos)
+    seen = in_view_polar(torch.hypot(tb[:, 0], tb[:, 1]), tb[:, 2], camera)[:, None]
+    in_tol = (tb[:, :2] - p_c).norm(dim=-1, keepdim=True) < tol
+    return (state[X:PSI + 1].T.contiguous(), state[U:R + 1].T.contiguous(),
+            state[F1:F2 + 1].T.contiguous(), tb, seen, in_tol)
 
 
 def wrap_angle(a: torch.Tensor) -> torch.Tensor:

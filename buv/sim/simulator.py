@@ -17,6 +17,17 @@ from buv.sim.params import SimConfig
 from buv.sim.target import TargetConfig, TargetMotion
 
 
+def target_body(state: torch.Tensor, target_pos: torch.Tensor) -> torch.Tensor:
+    """[N, 3]: targets at world ``target_pos`` [N, 2] seen from vehicles in ``state`` [8, N]:
+    x_o, y_o [m] in the body frame and the bearing atan2(y_o, x_o) [rad]."""
+    dx = target_pos[:, 0] - state[X]
+    dy = target_pos[:, 1] - state[Y]
+    cos, sin = torch.cos(state[PSI]), torch.sin(state[PSI])
+    xb = cos * dx + sin * dy
+    yb = -sin * dx + cos * dy
+    return torch.stack((xb, yb, torch.atan2(yb, xb)), -1)
+
+
 class BUVSimulator:
     """State of N vehicles (rows of ``dynamics``) and N targets, stepped one control period at a time."""
 
@@ -57,12 +68,7 @@ class BUVSimulator:
 
     def target_body(self) -> torch.Tensor:
         """[N, 3]: the target in the body frame: x_o, y_o [m] and its bearing atan2(y_o, x_o) [rad]."""
-        dx = self.target.pos[:, 0] - self.state[X]
-        dy = self.target.pos[:, 1] - self.state[Y]
-        cos, sin = torch.cos(self.state[PSI]), torch.sin(self.state[PSI])
-        xb = cos * dx + sin * dy
-        yb = -sin * dx + cos * dy
-        return torch.stack((xb, yb, torch.atan2(yb, xb)), -1)
+        return target_body(self.state, self.target.pos)
 
     def target_in_view(self, target_body: torch.Tensor | None = None) -> torch.Tensor:
         """[N] bool: the camera sees the target (``target_body`` as returned by ``target_body()``)."""
@@ -116,4 +122,4 @@ class BUVSimulator:
         self.target.step(self.cfg.control_dt, generator)
 
 
-__all__ = ["BUVSimulator", "COEF"]
+__all__ = ["BUVSimulator", "COEF", "target_body"]
