@@ -64,7 +64,7 @@ def train(cfg: TrainConfig, run_dir: str | Path) -> dict[str, float]:
                       aux_weight=cfg.supervision.aux_weight)
     rb = make_replay_buffer(cfg.replay, cfg.algo.batch_size, cfg.device)
     save = partial(save_training_state, actor=actor, learner=learner, schedules=schedules, env=env,
-                   algo=cfg.algo.name)
+                   algo=cfg.algo.name, config=to_container(cfg))  # config: buv.load_policy rebuilds from it
     counters = {"frames": 0, "episodes": 0, "wall_time": 0.0, "best_score": None,
                 "run_name": run_name(default_name(cfg), to_container(cfg), run_dir)}
     if cfg.resume:  # the saved run name (and wandb id) wins: a resumed run logs to the same run

@@ -41,6 +41,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
 from buv.control import PIDConfig, PIDSupervisor
 from buv.envs import EnvConfig, make_env
+from buv.load import PolicyLoadError as CheckpointLoadError
 
 log = logging.getLogger("buv.eval")
 
@@ -51,10 +52,6 @@ FLAG_SUFFIX = "_active"  # the disturbances' event flags (state_/control_disturb
 
 EPISODE_METRICS = ("success", "reached", "lost", "control_steps", "cumulative_reward",
                    "err_mean_mm", "err_p95_mm", "in_view_fraction", "hold_fraction", "length")
-
-
-class CheckpointLoadError(ValueError):
-    """A checkpoint argument that cannot be turned into a policy (the message says why)."""
 
 
 # --- controllers -----------------------------------------------------------------------------------
@@ -89,10 +86,7 @@ def pid_controller(pid_cfg: PIDConfig | None = None, label: str = "pid",
     return Controller(label, "pid", build, base_env, {"gains": pid_cfg.to_dict()})
 
 
-# --- checkpoint adapter ----------------------------------------------------------------------------
-# Everything that knows the training system's checkpoint format is below (buv.training.checkpoint:
-# ``checkpoints/{best,last}.pt`` in a run dir, holding ``learner.loss_module`` = the TorchRL loss
-# module's state dict; the run's config in ``.hydra/config.yaml``).
+# --- checkpoints ---------------------------------------------------------------------------------
 def _is_run_dir(p: Path) -> bool:
     return (p / "checkpoints").is_dir() or any(p.glob("*.pt"))
 
@@ -122,87 +116,24 @@ def expand_checkpoints(paths: str | Sequence[str] | None) -> list[Path]:
     return out
 
 
-def _run_dir_of(p: Path) -> Path:
-    if p.is_dir():
-        return p
-    return p.parent.parent if p.parent.name == "checkpoints" else p.parent
-
-
-def _resolve_file(p: Path, name: str) -> Path:
-    from buv.training.checkpoint import BEST, LAST, CheckpointError, resolve_checkpoint
-
-    if p.is_file():
-        return p
-    order = {"best": (BEST, LAST), "last": (LAST,)}.get(name)
-    if order is None:
-        raise CheckpointLoadError(f"checkpoint_name={name!r} is not allowed: one of 'best', 'last'")
-    for fname in order:
-        try:
-            return resolve_checkpoint(p, fname)
-        except CheckpointError:
-            continue
-    raise CheckpointLoadError(f"checkpoint={str(p)!r}: no checkpoint found in this run dir "
-                              f"(looked for {', '.join(order)} in {p / 'checkpoints'})")
-
-
 def load_checkpoint_controller(path: str | Path, name: str = "best", label: str | None = None,
                                device: str = "cpu") -> Controller:
-    """A trained actor from a run dir (``checkpoints/best.pt``, else ``last.pt``; ``name="last"``
-    for the final one) or a ``.pt`` file. The actor is rebuilt from the run's
-    ``.hydra/config.yaml`` (algorithm, network sizes, env config) and its weights loaded from the
-    learner's loss module; without a config file the defaults are used with the checkpoint's
-    algorithm."""
-    from omegaconf import OmegaConf
+    """A trained actor (``buv.load_policy``: a run dir's ``best.pt``, else ``last.pt``;
+    ``name="last"`` for the final one; or a ``.pt`` file), acting deterministically, evaluated in
+    the env config it was trained with."""
+    from buv.load import load_policy
 
-    from buv.algorithms import Learner
-    from buv.config import ConfigError, TrainConfig, load_config
-    from buv.models import make_actor, make_critic
-    from buv.training.checkpoint import CheckpointError, load_checkpoint
-
-    p = Path(path).expanduser()
-    if not p.exists():
-        raise CheckpointLoadError(f"checkpoint={str(path)!r}: no such run dir or checkpoint file")
-    file = _resolve_file(p, name)
-    try:
-        state = load_checkpoint(file, map_location=device)
-    except CheckpointError as err:
-        raise CheckpointLoadError(str(err)) from err
-    run_dir = _run_dir_of(file)
-    cfg_file = run_dir / ".hydra" / "config.yaml"
-    try:
-        if cfg_file.is_file():
-            cfg = load_config(OmegaConf.load(cfg_file))
-        else:
-            log.warning("%s: no .hydra/config.yaml beside it; using the default config with "
-                        "algo=%s", file, state.get("algo"))
-            cfg = load_config({"algo": {"name": state.get("algo", "ddpg")}})
-    except ConfigError as err:
-        raise CheckpointLoadError(f"{cfg_file}: the run's config does not load: {err}") from err
-    cfg: TrainConfig
-    probe = make_env(1, cfg=cfg.env)
-    actor = make_actor(cfg.algo.name, cfg.model, probe.action_spec, device)
-    critic = make_critic(cfg.algo.name, cfg.model, device)
-    learner = Learner(cfg.algo, cfg.target_update, actor, critic, probe.action_spec)
-    try:
-        learner.loss_module.load_state_dict(state["learner"]["loss_module"])
-    except (KeyError, RuntimeError) as err:
-        raise CheckpointLoadError(f"checkpoint {file} does not fit its run's config "
-                                  f"({type(err).__name__}: {str(err).splitlines()[0][:200]})") from err
-    actor.eval()
-    counters = state.get("counters", {})
-    sup = "pid" if cfg.supervision.enabled else "nosup"
-    info = {"checkpoint": str(file), "run_dir": str(run_dir), "algo": cfg.algo.name,
-            "supervision": bool(cfg.supervision.enabled), "seed": cfg.seed,
-            "frames": counters.get("frames"), "wall_time": counters.get("wall_time"),
-            "train_eval": state.get("eval", {})}
+    policy = load_policy(path, deterministic=True, device=device, name=name)
+    cfg = policy.config
     if label is None:
+        sup = "pid" if cfg.supervision.enabled else "nosup"
         label = f"{cfg.algo.name}-{sup}-s{cfg.seed}"
-        exp = _experiment_of(run_dir)
+        exp = _experiment_of(Path(policy.info["run_dir"]))
         if exp:
             label = f"{exp}-{label}"
-        if file.name == "last.pt":
+        if Path(policy.info["checkpoint"]).name == "last.pt":
             label += "-last"
-    return Controller(label, "checkpoint", lambda env_cfg: (actor, []), cfg.env, info)
+    return Controller(label, "checkpoint", lambda env_cfg: (policy, []), cfg.env, policy.info)
 
 
 def _experiment_of(run_dir: Path) -> str | None:

@@ -147,23 +147,14 @@ def summary(stats: EpisodeStats | None) -> str:
 def evaluate_run(run_dir, which: str = "best", hold_min: float | None = None) -> dict:
     """Re-evaluate a run's kept policy (``checkpoints/<which>.pt``) and the PID supervisor of its
     config from the paper's four starts; returns ``{"policy": rows, "pid": rows}``."""
-    from pathlib import Path
+    from buv.load import load_policy
 
-    from omegaconf import OmegaConf
-
-    from buv.config import load_config
-    from buv.models import make_actor
-    from buv.training.checkpoint import load_checkpoint
-
-    run_dir = Path(run_dir)
-    cfg = load_config(OmegaConf.load(run_dir / ".hydra" / "config.yaml"))
+    loaded = load_policy(run_dir, name=which)
+    cfg, actor = loaded.config, loaded
     hold_min = cfg.eval.hold_min if hold_min is None else hold_min
-    state = load_checkpoint(run_dir / "checkpoints" / f"{which}.pt")
-    actor = make_actor(cfg.algo.name, cfg.model, device=cfg.device)
-    actor.load_state_dict(state["actor"])
     policy = run_episodes(make_eval_env(cfg.env, cfg.device, seed=cfg.seed + 10_000), actor, hold_min)
     baseline = evaluate_pid(cfg.pid, cfg.env, hold_min, cfg.device, seed=cfg.seed + 10_000)
-    return {"frames": state["counters"]["frames"], "wall_time": state["counters"]["wall_time"],
+    return {"frames": loaded.info["frames"], "wall_time": loaded.info["wall_time"],
             "policy": policy.table(), "pid": baseline.table()}
 
 

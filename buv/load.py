@@ -1,0 +1,139 @@
+"""``buv.load_policy``: a trained policy back from its checkpoint, ready to act.
+
+    policy = buv.load_policy("runs/2025-01-01/12-00-00")          # the run's best.pt
+    policy = buv.load_policy("runs/.../checkpoints/last.pt")       # a .pt file alone is enough
+    action = policy(observation)                                   # [..., 6] -> [..., 2] in [-1, 1]
+    td = policy(env.reset())                                       # or a TensorDict: writes "action"
+
+The checkpoint is untrusted input: it is read with ``torch.load(weights_only=True)`` and checked by
+``buv.training.checkpoint.load_checkpoint``. The training loop stores its resolved config in every
+checkpoint (key ``config``), so the ``.pt`` alone rebuilds the actor (algorithm, network sizes) and
+says in which env it was trained (``policy.config.env``); a checkpoint written before that key
+existed falls back on the run dir's ``.hydra/config.yaml``.
+
+``deterministic=True`` (the default) makes the policy act deterministically whatever the caller's
+exploration context: DDPG and TD3 are deterministic anyway, SAC returns ``tanh(loc)`` (the mode of
+its TanhNormal) instead of sampling. ``deterministic=False`` samples SAC's actions.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+__all__ = ["PolicyLoadError", "TrainedPolicy", "load_policy", "resolve_policy_file"]
+
+
+class PolicyLoadError(ValueError):
+    """A checkpoint argument that cannot be turned into a policy (the message says why)."""
+
+
+class TrainedPolicy(TensorDictModuleBase):
+    """A trained actor: ``observation`` -> ``action`` (a tensor, or a TensorDict written in place).
+
+    Attributes: ``actor`` (the TorchRL module of ``buv.models.make_actor``), ``config`` (the run's
+    ``buv.config.TrainConfig``), ``deterministic``, ``info`` (checkpoint file, run dir, frames,
+    the training evaluation stored with it).
+    """
+
+    in_keys = ["observation"]
+    out_keys = ["action"]
+
+    def __init__(self, actor: TensorDictModuleBase, config, deterministic: bool = True,
+                 info: dict[str, Any] | None = None):
+        super().__init__()
+        self.actor = actor
+        self.config = config
+        self.deterministic = bool(deterministic)
+        self.info = dict(info or {})
+
+    def forward(self, x: TensorDictBase | torch.Tensor) -> TensorDictBase | torch.Tensor:
+        if isinstance(x, torch.Tensor):
+            td = TensorDict({"observation": x}, batch_size=x.shape[:-1], device=x.device)
+            return self._act(td).get("action")
+        return self._act(x)
+
+    def _act(self, td: TensorDictBase) -> TensorDictBase:
+        mode = ExplorationType.DETERMINISTIC if self.deterministic else ExplorationType.RANDOM
+        with set_exploration_type(mode):
+            return self.actor(td)
+
+
+def resolve_policy_file(path: str | os.PathLike, name: str = "best") -> Path:
+    """A run dir (``checkpoints/best.pt``, falling back to ``last.pt``; ``name="last"``: only
+    ``last.pt``), a checkpoints dir or a ``.pt`` file -> the checkpoint file."""
+    from buv.training.checkpoint import BEST, LAST, CheckpointError, resolve_checkpoint
+
+    p = Path(path).expanduser()
+    if not p.exists():
+        raise PolicyLoadError(f"checkpoint={str(path)!r}: no such run dir or checkpoint file")
+    if p.is_file():
+        return p
+    order = {"best": (BEST, LAST), "last": (LAST,)}.get(name)
+    if order is None:
+        raise PolicyLoadError(f"checkpoint_name={name!r} is not allowed: one of 'best', 'last'")
+    for fname in order:
+        try:
+            return resolve_checkpoint(p, fname)
+        except CheckpointError:
+            continue
+    raise PolicyLoadError(f"checkpoint={str(path)!r}: no checkpoint found in this run dir "
+                          f"(looked for {', '.join(order)} in {p / 'checkpoints'})")
+
+
+def _run_dir_of(file: Path) -> Path:
+    return file.parent.parent if file.parent.name == "checkpoints" else file.parent
+
+
+def _config_of(state: dict, file: Path):
+    """The run's ``TrainConfig``: the one stored in the checkpoint, else ``.hydra/config.yaml``."""
+    from omegaconf import OmegaConf
+
+    from buv.config import ConfigError, load_config
+
+    stored = state.get("config")
+    source = f"the config stored in {file}"
+    if stored is None:
+        cfg_file = _run_dir_of(file) / ".hydra" / "config.yaml"
+        if not cfg_file.is_file():
+            raise PolicyLoadError(f"checkpoint {file} holds no config (key 'config') and there is "
+                                  f"no {cfg_file} beside it: cannot rebuild its actor")
+        stored, source = OmegaConf.load(cfg_file), str(cfg_file)
+    try:
+        return load_config(stored)
+    except ConfigError as err:
+        raise PolicyLoadError(f"{source} does not load: {err}") from err
+
+
+def load_policy(run_dir_or_pt: str | os.PathLike, deterministic: bool = True,
+                device: torch.device | str = "cpu", name: str = "best") -> TrainedPolicy:
+    """The trained actor of a run dir (its ``best.pt``, else ``last.pt``; ``name="last"`` for the
+    final one) or of a ``.pt`` file, in eval mode, on ``device`` (see the module docstring)."""
+    from buv.models import make_actor
+    from buv.training.checkpoint import CheckpointError, load_checkpoint
+
+    file = resolve_policy_file(run_dir_or_pt, name)
+    try:
+        state = load_checkpoint(file, map_location=device)
+    except CheckpointError as err:
+        raise PolicyLoadError(str(err)) from err
+    cfg = _config_of(state, file)
+    actor = make_actor(cfg.algo.name, cfg.model, device=device)
+    try:
+        actor.load_state_dict(state["actor"])
+    except (KeyError, RuntimeError) as err:
+        raise PolicyLoadError(f"checkpoint {file} does not fit its config "
+                              f"({type(err).__name__}: {str(err).splitlines()[0][:200]})") from err
+    actor.eval()
+    counters = state.get("counters", {})
+    info = {"checkpoint": str(file), "run_dir": str(_run_dir_of(file)), "algo": cfg.algo.name,
+            "supervision": bool(cfg.supervision.enabled), "seed": cfg.seed,
+            "frames": counters.get("frames"), "wall_time": counters.get("wall_time"),
+            "train_eval": state.get("eval", {})}
+    return TrainedPolicy(actor, cfg, deterministic, info).eval()

@@ -1,0 +1,95 @@
+"""``buv.load_policy``: a trained policy from a run dir or a lone ``.pt`` (made by the real train
+command), deterministic by default (SAC included), untrusted checkpoints refused."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+
+import pytest
+import torch
+from tensordict import TensorDict
+from test_eval import _env
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+import buv
+from buv.load import PolicyLoadError, TrainedPolicy
+
+SAC_RUN = ["algo=sac", "total_frames=256", "num_envs=4", "collector.frames_per_batch=128",
+           "collector.init_frames=128", "eval.interval_frames=128", "algo.batch_size=32",
+           "logger=none", "logger.progress_bar=false", "eval.pid_baseline=false",
+           "model.actor_hidden=[32,16]"]
+
+
+@pytest.fixture(scope="module")
+def sac_run(tmp_path_factory):
+    run = tmp_path_factory.mktemp("sac") / "run"
+    proc = subprocess.run([sys.executable, "-m", "buv.train", *SAC_RUN, f"hydra.run.dir={run}"],
+                          env=_env(), capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return run
+
+
+def test_a_lone_pt_rebuilds_the_policy_of_its_run(sac_run, tmp_path):
+    lone = tmp_path / "policy.pt"  # no .hydra/ beside it: the config comes from the checkpoint
+    shutil.copy(sac_run / "checkpoints" / "last.pt", lone)
+    from_pt = buv.load_policy(lone)
+    from_run = buv.load_policy(sac_run, name="last")
+    assert isinstance(from_pt, TrainedPolicy) and from_pt.config.algo.name == "sac"
+    assert from_pt.config.model.actor_hidden == [32, 16]  # a non-default net: not the defaults
+    assert from_pt.info["frames"] == 256
+    obs = torch.randn(7, 6)
+    a = from_pt(obs)
+    assert a.shape == (7, 2) and a.abs().max() <= 1
+    assert torch.equal(a, from_run(obs))
+    assert buv.load_policy(sac_run).info["checkpoint"].endswith("best.pt")
+
+
+def test_sac_is_deterministic_by_default_in_any_exploration_context(sac_run):
+    policy = buv.load_policy(sac_run)
+    obs = torch.randn(64, 6)
+    first = policy(obs)
+    with set_exploration_type(ExplorationType.RANDOM):
+        assert torch.equal(policy(obs), first)
+    assert torch.equal(policy(obs), first)
+    with set_exploration_type(ExplorationType.DETERMINISTIC):  # = the actor's tanh(loc)
+        assert torch.equal(policy.actor(TensorDict(observation=obs, batch_size=[64]))
+                           ["action"], first)
+    sampling = buv.load_policy(sac_run, deterministic=False)
+    assert not torch.equal(sampling(obs), sampling(obs))
+
+
+def test_the_policy_drives_the_env_it_was_trained_in(sac_run):
+    policy = buv.load_policy(sac_run)
+    env = buv.make_env(3, cfg=policy.config.env, seed=0)
+    td = env.rollout(5, policy)
+    assert td["action"].shape == (3, 5, 2)
+
+
+def test_bad_checkpoints_are_clear_errors(sac_run, tmp_path):
+    with pytest.raises(PolicyLoadError, match="no such run dir or checkpoint file"):
+        buv.load_policy(tmp_path / "nope")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(PolicyLoadError, match="no checkpoint found"):
+        buv.load_policy(tmp_path / "empty")
+    garbage = tmp_path / "garbage.pt"
+    garbage.write_bytes(b"not a checkpoint")
+    with pytest.raises(PolicyLoadError, match="corrupt or unreadable"):
+        buv.load_policy(garbage)
+    # a pickle that would run code on load is refused (weights_only=True)
+    evil = tmp_path / "evil.pt"
+    torch.save({"format": "buv-train-checkpoint", "version": 1, "payload": _Evil()}, evil)
+    with pytest.raises(PolicyLoadError, match="corrupt or unreadable"):
+        buv.load_policy(evil)
+    # a checkpoint without a config and no run dir beside it
+    state = torch.load(sac_run / "checkpoints" / "last.pt", weights_only=True)
+    del state["config"]
+    torch.save(state, tmp_path / "old.pt")
+    with pytest.raises(PolicyLoadError, match="holds no config"):
+        buv.load_policy(tmp_path / "old.pt")
+
+
+class _Evil:
+    def __reduce__(self):
+        return (print, ("this must never run",))
