@@ -4,16 +4,26 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: setup train test lint bench clean
+.PHONY: setup constraints train test lint bench clean
 
-# Creates .venv only if it is missing, then installs the pinned stack and buv (editable).
+# The extras the tests exercise (the [ray] one needs its own environment: see pyproject.toml).
+EXTRAS := dev,export,video,optuna
+
+# Creates .venv only if it is missing, then installs buv (editable, with the console scripts) and
+# its stack at the exact versions of constraints.txt.
 setup: $(STAMP)
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml constraints.txt
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e ".[dev]"
+	$(PY) -m pip install --quiet -c constraints.txt -e ".[$(EXTRAS)]"
 	@touch $(STAMP)
+
+# Re-pins constraints.txt to what a `make setup` .venv holds (after a dependency changed:
+# rm -rf .venv, relax the pin, make setup, make constraints).
+constraints: setup
+	@{ head -2 constraints.txt; $(PY) -m pip freeze --exclude-editable | grep -v '^pip=='; } > constraints.txt.new
+	@mv constraints.txt.new constraints.txt
 
 train: setup
 	$(PY) -m buv.train $(ARGS)

@@ -14,9 +14,11 @@ defaults:
   - logger: wandb         # wandb (offline) | csv | tensorboard | none
   - sim: default          # the plant (-> env.sim)
   - experiment: null      # method1 .. method5 (Table I), paper, table2 / fig7 (sweeps), table3, section7
-  - override hydra/launcher: joblib
+  - override hydra/help: train    # buv-train --help: conf/hydra/help/train.yaml
+  - override hydra/launcher: local  # sweeps: local (joblib, 2 at once) | basic | submitit_local | slurm | ray
 
-num_threads: 1       # torch threads, set first (more on a busy 2-core box: MKL ~1000x slower)
+# torch threads, set first: the CPUs a Slurm job gets, else 1 (more on a busy 2-core box: MKL ~1000x slower)
+num_threads: ${oc.decode:${oc.env:SLURM_CPUS_PER_TASK,1}}
 seed: 0
 total_frames: 180000 # [frames] = vehicle control steps; ~5-9 min on 2 busy CPU cores
 num_envs: 16         # vehicles simulated together
@@ -39,5 +41,3 @@ hydra:
     subdir: ${hydra.job.num}
   job:
     chdir: false
-  launcher:
-    n_jobs: 2

@@ -1,0 +1,99 @@
+"""The console scripts: declared in pyproject.toml and resolvable; an installed ``buv-train``
+tab-completes groups and keys through Hydra's bash completion; its ``--help`` is short, lists every
+training group and leaves out the evaluation-only ones."""
+
+from __future__ import annotations
+
+import importlib
+import os
+import subprocess
+import sys
+import tomllib
+from importlib import metadata
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPTS = {"buv-train": "buv.cli:train", "buv-eval": "buv.cli:evaluate",
+           "buv-report": "buv.cli:report", "buv-export": "buv.cli:export"}
+EVAL_ONLY_GROUPS = ("eval", "fig7_algo", "table2_method")
+
+
+def declared_scripts() -> dict[str, str]:
+    return tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["scripts"]
+
+
+def test_pyproject_declares_the_four_console_scripts_and_each_resolves():
+    assert declared_scripts() == SCRIPTS
+    for target in SCRIPTS.values():
+        module, func = target.split(":")
+        assert callable(getattr(importlib.import_module(module), func))
+
+
+def test_installed_metadata_has_the_same_console_scripts():
+    try:
+        eps = {ep.name: ep.value for ep in metadata.entry_points(group="console_scripts")
+               if ep.dist is not None and ep.dist.name == "buv"}
+    except metadata.PackageNotFoundError:
+        eps = {}
+    if not eps:
+        pytest.skip("buv is not pip-installed with its scripts here (pip install -e . adds them)")
+    assert eps == SCRIPTS
+
+
+@pytest.fixture(scope="module")
+def bin_dir(tmp_path_factory) -> Path:
+    """A ``buv-train`` as pip writes it for ``pip install -e .``: the entry point under its name."""
+    d = tmp_path_factory.mktemp("bin")
+    for name, target in SCRIPTS.items():
+        module, func = target.split(":")
+        path = d / name
+        path.write_text(f"#!{sys.executable}\nimport sys\nfrom {module} import {func}\n"
+                        f"if __name__ == '__main__':\n    sys.exit({func}())\n")
+        path.chmod(0o755)
+    return d
+
+
+def run_script(bin_dir: Path, *args: str, **env: str) -> subprocess.CompletedProcess:
+    full_env = {**os.environ, "PYTHONPATH": str(ROOT), "PATH": f"{bin_dir}:{os.environ['PATH']}",
+                **env}
+    proc = subprocess.run(list(args), cwd=ROOT, env=full_env, capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    return proc
+
+
+def test_bash_tab_completion_of_an_installed_buv_train_offers_groups_and_keys(bin_dir):
+    complete = ('eval "$(buv-train -sc install=bash)"; COMP_LINE="buv-train $WORD"; '
+                'COMP_POINT=${#COMP_LINE}; COMP_WORDS=(buv-train "$WORD"); COMP_CWORD=1; '
+                'hydra_bash_completion; echo "${COMPREPLY[@]}"')
+    out = run_script(bin_dir, "bash", "-c", complete, WORD="algo=").stdout.split()
+    assert out == ["algo=ddpg", "algo=sac", "algo=td3"]
+    out = run_script(bin_dir, "bash", "-c", complete, WORD="algo.actor").stdout.split()
+    assert out == ["algo.actor_lr="]
+    out = run_script(bin_dir, "bash", "-c", complete, WORD="hydra/launcher=s").stdout.split()
+    assert {"hydra/launcher=slurm", "hydra/launcher=submitit_local"} <= set(out)
+
+
+def test_train_help_is_short_lists_every_training_group_and_no_evaluation_group(bin_dir):
+    text = run_script(bin_dir, "buv-train", "--help").stdout
+    assert len(text.splitlines()) < 45
+    assert "buv/config.py" in text  # where the keys are documented
+    lines = {line.split("=")[0].strip(): line for line in text.splitlines() if "=" in line}
+    groups = sorted(p.name for p in (ROOT / "conf").iterdir()
+                    if p.is_dir() and p.name != "hydra" and p.name not in EVAL_ONLY_GROUPS)
+    for group in groups:
+        assert group in lines, f"add group {group!r} to conf/hydra/help/train.yaml"
+        for option in sorted(p.stem for p in (ROOT / "conf" / group).glob("*.yaml")):
+            if not (group == "experiment" and option.startswith("method")):
+                assert option in lines[group], \
+                    f"add {group}={option} to conf/hydra/help/train.yaml"
+    for group in EVAL_ONLY_GROUPS:
+        assert group not in lines
+
+
+@pytest.mark.parametrize("script,expect", [("buv-eval", "controller"),
+                                           ("buv-report", "sweep_dir")])
+def test_eval_and_report_scripts_run_their_modules(bin_dir, script, expect):
+    assert expect in run_script(bin_dir, script, "--help").stdout
