@@ -74,10 +74,13 @@ class EvalConfig:
 class LoggerConfig:
     """Where metrics go (``metrics.csv`` in the run dir is written whatever the backend)."""
 
-    backend: str = "wandb"  # wandb | csv | tensorboard | none (TorchRL's loggers)
+    backend: str = "wandb"  # wandb | tensorboard (TorchRL's loggers) | csv (metrics.csv only) | none
     mode: str = "offline"  # wandb: offline (no account, no network) | online | disabled
     project: str = "buv"  # wandb project
     entity: str | None = None  # wandb entity (team or user); None = the account's default
+    group: str | None = None  # wandb group; None = in a -m sweep its dir (<date>/<time>), else none
+    tags: list[str] = field(default_factory=list)  # wandb tags, e.g. logger.tags=[ablation,pid]
+    job_type: str = "train"  # wandb job type (the eval and report commands log no runs)
     name: str | None = None  # run-name prefix; None = <algo>-<supervision>-<task>-s<seed>
     interval_frames: int = 2048  # [frames] log training metrics about every this many frames
     progress_bar: bool = True  # tqdm bar with live reward and success

@@ -1,5 +1,6 @@
-"""Where the numbers go: a TorchRL logger (wandb offline by default, csv, tensorboard or none), a
-``metrics.csv`` that is always written in the run dir, and a tqdm bar with live reward and success.
+"""Where the numbers go: ``metrics.csv`` in the run dir (always; ``logger=csv`` is that file alone),
+a TorchRL logger (wandb offline by default, or tensorboard) with the run's config, and a tqdm bar
+with live reward and success that log lines print above instead of through.
 """
 
 from __future__ import annotations
@@ -7,6 +8,7 @@ from __future__ import annotations
 import csv
 import hashlib
 import json
+import logging
 import math
 import os
 import time
@@ -16,6 +18,7 @@ from pathlib import Path
 import torch
 from tensordict import TensorDictBase
 from tqdm.auto import tqdm
+from tqdm.contrib.logging import logging_redirect_tqdm
 
 LOGGER_BACKENDS = ("wandb", "csv", "tensorboard", "none")
 WANDB_MODES = ("offline", "online", "disabled")
@@ -69,10 +72,16 @@ def _fmt(v) -> str:
 
 
 class RunLogger:
-    """Fans a dict of scalars out to the TorchRL logger and ``metrics.csv`` and shows the bar."""
+    """Fans a dict of scalars out to the TorchRL logger and ``metrics.csv`` and shows the bar.
+    While the bar is open, the root logger's console lines go through ``tqdm.write`` (printed
+    above the bar, which is redrawn), so the two never share a line."""
 
     def __init__(self, backend, csv_file: MetricsCSV, bar: tqdm | None, step_key: str = "frames"):
         self.backend, self.csv, self.bar, self.step_key = backend, csv_file, bar, step_key
+        self._redirect = None
+        if bar is not None:
+            self._redirect = logging_redirect_tqdm([logging.getLogger()], tqdm_class=type(bar))
+            self._redirect.__enter__()
 
     def log(self, metrics: Mapping[str, float], step: int) -> None:
         row = {self.step_key: int(step), **{k: float(v) for k, v in metrics.items()}}
@@ -88,11 +97,16 @@ class RunLogger:
             self.bar.set_postfix({k: f"{v:.3g}" for k, v in postfix.items()}, refresh=False)
 
     def close(self) -> None:
+        if self._redirect is not None:
+            self._redirect.__exit__(None, None, None)
+            self._redirect = None
         if self.bar is not None:
             self.bar.close()
         exp = getattr(self.backend, "experiment", None)
         if exp is not None and hasattr(exp, "finish"):  # wandb run
             exp.finish()
+        elif exp is not None and hasattr(exp, "close"):  # TensorBoard's SummaryWriter: flushes
+            exp.close()
 
 
 class MetricWindow:
@@ -167,9 +181,12 @@ class MetricWindow:
 
 
 def make_logger(cfg, run_dir: str | os.PathLike, name: str, config: Mapping | None = None,
-                total_frames: int = 0, initial_frames: int = 0) -> RunLogger:
+                 total_frames: int = 0, initial_frames: int = 0) -> RunLogger:
     """``cfg``: a ``LoggerConfig``. wandb writes under ``<run_dir>/wandb`` with ``name`` as both
-    its run name and id (``resume='allow'``: a resumed run appends to the same wandb run)."""
+    its run name and id (``resume='allow'``: a resumed run appends to the same wandb run), in the
+    group ``cfg.group`` (default: the sweep, see ``sweep_group``), with ``cfg.tags`` and
+    ``cfg.job_type`` and the config; TensorBoard writes under ``<run_dir>/tensorboard`` with the
+    config as hyper-parameters (its HParams tab) and as text."""
     from torchrl.record.loggers import get_logger
 
     run_dir = Path(run_dir)
@@ -180,12 +197,47 @@ def make_logger(cfg, run_dir: str | os.PathLike, name: str, config: Mapping | No
                              wandb_kwargs={"offline": cfg.mode == "offline", "mode": cfg.mode,
                                            "id": name, "project": cfg.project,
                                            "entity": cfg.entity, "config": dict(config or {}),
+                                           "group": cfg.group or sweep_group(),
+                                           "tags": list(cfg.tags), "job_type": cfg.job_type,
                                            "log_env_packages": False})
-    elif cfg.backend in ("csv", "tensorboard"):
-        backend = get_logger(cfg.backend, logger_name=str(run_dir / cfg.backend),
+    elif cfg.backend == "tensorboard":
+        backend = get_logger("tensorboard", logger_name=str(run_dir / "tensorboard"),
                              experiment_name=name)
+        if config and not initial_frames:  # once per run, not again on resume
+            log_tensorboard_config(backend.experiment, config)
     bar = None
     if cfg.progress_bar:
         bar = tqdm(total=total_frames, initial=initial_frames, unit="frame", dynamic_ncols=True,
                    mininterval=1.0, smoothing=0.1)
     return RunLogger(backend, MetricsCSV(run_dir / "metrics.csv"), bar)
+
+
+def sweep_group() -> str | None:
+    """The wandb group of a job of a Hydra sweep (``-m``): its sweep dir's last two parts
+    (``<date>/<time>`` for the default ``runs/multirun/<date>/<time>``); None outside a sweep."""
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    if not HydraConfig.initialized() or HydraConfig.get().mode != RunMode.MULTIRUN:
+        return None
+    return "/".join(Path(HydraConfig.get().sweep.dir).parts[-2:])
+
+
+# The metrics TensorBoard's HParams tab shows beside each run's hyper-parameters.
+HPARAM_METRICS = ("eval/success_rate", "train/episode_reward", "train/success_rate")
+
+
+def log_tensorboard_config(writer, config: Mapping) -> None:
+    """The flattened config (``algo.gamma``, ...) as the run's hyper-parameters, written into the
+    run's own event file (so HParams links them to its scalars), and the whole config as text."""
+    from torch.utils.tensorboard.summary import hparams
+
+    from buv.experiments.scenarios import flatten_overrides
+
+    flat = {k: v if isinstance(v, int | float | str | bool) else str(v)
+            for k, v in flatten_overrides(config).items()}
+    for summary in hparams(flat, {k: float("nan") for k in HPARAM_METRICS}):
+        writer.file_writer.add_summary(summary)
+    text = json.dumps(dict(config), indent=2, sort_keys=True, default=str)
+    writer.add_text("config", "    " + text.replace("\n", "\n    "))  # a markdown code block
+
