@@ -3,6 +3,8 @@
 Any gymnasium client can train on it; it is also the single-vehicle baseline of ``buv.bench``.
 Observation: the scaled MDP state of eq. 5 (6 floats); action: the two fin frequencies in [-1, 1];
 reward: eq. 7 (``TrackingReward``). ``info`` carries the raw physical quantities.
+``render_mode="rgb_array"`` returns a top-down picture (``buv.envs.render``) from ``render()``;
+``"human"`` shows it in a matplotlib window at every step, at the control rate.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import torch
 from tensordict import TensorDict
 
 from buv.envs.factory import make_env
+from buv.envs.render import render_scene, scene_of
 
 INFO_KEYS = ("vehicle_pose", "vehicle_velocity", "target_body", "fin_command", "in_view",
              "in_tolerance", "reached", "steps_to_reach")
@@ -23,15 +26,21 @@ INFO_KEYS = ("vehicle_pose", "vehicle_velocity", "target_body", "fin_command", "
 class BUVTrackingGymEnv(gym.Env):
     """Single-vehicle gymnasium view of ``buv.make_env(1, **overrides)``."""
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 4}
 
     def __init__(self, render_mode: str | None = None, **overrides):
         super().__init__()
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"render_mode={render_mode!r} is not allowed: render_mode must be "
+                             f"None or one of {self.metadata['render_modes']}")
         self._env = make_env(1, **overrides)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(6,), dtype=np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         self.render_mode = render_mode
+        self.metadata = {**self.metadata,  # one frame per control step
+                         "render_fps": 1.0 / self._env.env_config.sim.control_dt}
         self._td: TensorDict | None = None
+        self._window = None  # human mode: (figure, image)
 
     def _info(self, td) -> dict[str, Any]:
         return {k: td.get(k)[0].numpy() for k in INFO_KEYS}
@@ -43,6 +52,8 @@ class BUVTrackingGymEnv(gym.Env):
         elif self._td is None:
             self._env.set_seed(int(self.np_random.integers(2**31)))
         self._td = self._env.reset()
+        if self.render_mode == "human":
+            self.render()
         return self._td.get("observation")[0].numpy().copy(), self._info(self._td)
 
     def step(self, action):
@@ -53,5 +64,33 @@ class BUVTrackingGymEnv(gym.Env):
         nxt = td.get("next")
         self._td = nxt.exclude("reward", "done", "terminated", "truncated")
         obs = nxt.get("observation")[0].numpy().copy()
+        if self.render_mode == "human":
+            self.render()
         return (obs, float(nxt.get("reward")[0, 0]), bool(nxt.get("terminated")[0, 0]),
                 bool(nxt.get("truncated")[0, 0]), self._info(nxt))
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None or self._td is None:
+            return None
+        t = float(self._td.get("step_count")[0]) * self._env.env_config.sim.control_dt
+        frame = render_scene(scene_of(self._td, self._env.env_config, label=f"t = {t:5.2f} s"))
+        if self.render_mode == "rgb_array":
+            return frame
+        import matplotlib.pyplot as plt
+
+        if self._window is None or not plt.fignum_exists(self._window[0].number):
+            fig, ax = plt.subplots(figsize=(5, 5))
+            ax.set_axis_off()
+            self._window = (fig, ax.imshow(frame))
+            plt.show(block=False)
+        self._window[1].set_data(frame)
+        self._window[0].canvas.draw_idle()
+        plt.pause(1.0 / self.metadata["render_fps"])
+        return None
+
+    def close(self):
+        if self._window is not None:
+            import matplotlib.pyplot as plt
+
+            plt.close(self._window[0])
+            self._window = None
