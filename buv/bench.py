@@ -4,6 +4,10 @@
 transforms and random actions) for several batch sizes, against the gymnasium single-vehicle loop
 measured in the same run. ``--compile`` adds rows with the physics step under ``torch.compile``;
 the last rows time the bare simulator (no TorchRL) at the largest N, to show where time goes.
+
+``python -m buv.bench gym-vector``: what a gymnasium client gets at N vehicles, gymnasium's
+``SyncVectorEnv`` of N single-vehicle envs against ``make_vec``'s vector entry point (the batched
+plant), measured in the same run.
 """
 
 from __future__ import annotations
@@ -84,6 +88,32 @@ def bench_env(sizes: list[int], budget: int, compile_sizes: list[int]) -> list[d
     return rows
 
 
+def _gym_vector_rate(env, steps: int) -> float:
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    env.step(env.action_space.sample())
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        env.step(env.action_space.sample())  # both autoreset on the next step (NEXT_STEP)
+    return env.num_envs * steps / (time.perf_counter() - t0)
+
+
+def bench_gym_vector(n: int, steps: int) -> list[dict]:
+    """Vehicle-steps/s of the two gymnasium vector envs at ``n`` vehicles, SyncVectorEnv first."""
+    import gymnasium as gym
+
+    import buv  # noqa: F401  (registers buv/Tracking-v0)
+
+    rows = []
+    for label, mode in (("gymnasium SyncVectorEnv", "sync"),
+                        ("gymnasium make_vec vector_entry_point", "vector_entry_point")):
+        env = gym.make_vec("buv/Tracking-v0", num_envs=n, vectorization_mode=mode)
+        rows.append({"backend": label, "N": n, "steps": steps, "rate": _gym_vector_rate(env, steps),
+                     "warm": 0.0})
+        env.close()
+    return rows
+
+
 def format_rows(rows: list[dict]) -> str:
     base = rows[0]["rate"]
     lines = ["| backend | N | steps | vehicle-steps/s | x gym loop | warm-up s |",
@@ -105,7 +135,18 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--budget", type=int, default=1_000_000,
                    help="vehicle-steps per row (steps = budget / N, clamped to [50, 2000])")
     p.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
+    p = sub.add_parser("gym-vector", help="gymnasium vector envs: SyncVectorEnv vs the batched plant")
+    p.add_argument("--num-envs", type=int, default=64, help="vehicles N (default 64)")
+    p.add_argument("--steps", type=int, default=100, help="vector steps per row (default 100)")
+    p.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
     args = parser.parse_args(argv)
+    if args.what == "gym-vector":
+        if args.num_envs < 1 or args.steps < 1:
+            parser.error(f"--num-envs and --steps must be >= 1, got {args.num_envs}, {args.steps}")
+        torch.set_num_threads(args.threads)
+        print(format_rows(bench_gym_vector(args.num_envs, args.steps)).replace("x gym loop",
+                                                                               "x SyncVectorEnv"))
+        return 0
     for name, vals in (("--sizes", args.sizes), ("--compile", args.compile)):
         bad = [v for v in vals if v < 1]
         if bad:
