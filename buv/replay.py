@@ -10,7 +10,7 @@ on the batch whose ``td_error`` the ``Learner`` wrote.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import torch
 from torchrl.data import (
@@ -41,9 +41,6 @@ class ReplayConfig:
         number(join(prefix, "alpha"), self.alpha, lo=0)
         number(join(prefix, "beta"), self.beta, 0, 1)
         positive(join(prefix, "eps"), self.eps)
-
-    def to_dict(self) -> dict:
-        return asdict(self)
 
 
 def make_replay_buffer(cfg: ReplayConfig | None = None, batch_size: int = 128,

@@ -25,6 +25,7 @@ import torch
 
 from buv.algorithms import Learner
 from buv.config import ConfigError, TrainConfig, load_config, to_container
+from buv.control import make_pid
 from buv.models import make_actor, make_critic
 from buv.policy import make_exploration_policy
 from buv.replay import make_replay_buffer
@@ -35,7 +36,7 @@ from buv.training.checkpoint import (
     restore_training_state,
     save_training_state,
 )
-from buv.training.collect import WarmupPolicy, make_collector, make_pid, make_train_env
+from buv.training.collect import WarmupPolicy, make_collector, make_train_env
 from buv.training.evaluate import evaluate_pid, evaluate_policy, summary
 from buv.training.logging import MetricWindow, make_logger, run_name
 
@@ -53,7 +54,7 @@ def train(cfg: TrainConfig, run_dir: str | Path) -> dict[str, float]:
     torch.set_num_threads(cfg.num_threads)
     torch.manual_seed(cfg.seed)
     run_dir, eval_seed = Path(run_dir), cfg.seed + 10_000
-    pid = make_pid(cfg.pid, cfg.env) if cfg.needs_pid else None
+    pid = make_pid(cfg.pid, cfg.env.sim, cfg.env.task) if cfg.needs_pid else None
     env = make_train_env(cfg.num_envs, cfg.env, pid, cfg.device, seed=cfg.seed)
     actor = make_actor(cfg.algo.name, cfg.model, env.action_spec, cfg.device)
     critic = make_critic(cfg.algo.name, cfg.model, cfg.device)

@@ -156,7 +156,7 @@ def test_swapping_fin_commands_mirrors_trajectory():
 
 
 def test_steady_state_figures_match_model_parameters():
-    # shared/model-parameters.md: ~146 mm/s at (1, 1), ~22 deg/s at (1, -1), (1, 0): 50 mm/s at 17.5 deg/s.
+    # docs/model.md's predictions: ~146 mm/s at (1, 1), ~22 deg/s at (1, -1), (1, 0): 50 mm/s at 17.5 deg/s.
     sim = make_sim(3)
     hold(sim, [[1.0, 1.0], [1.0, -1.0], [1.0, 0.0]], 60.0)
     u, r = sim.state[U], sim.state[R]

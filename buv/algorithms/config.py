@@ -2,13 +2,13 @@
 
 Plain dataclasses: usable without Hydra, checked by OmegaConf when they are, and validated by
 ``validate()``, which raises ``buv.validation.ConfigError`` naming the key and the allowed range. The defaults are
-the fast configuration seen to learn on this plant (``SPEC.md``), not the paper's preset (gamma
+the fast configuration seen to learn on this plant, not the paper's preset (gamma
 0.9, batch 32), which the training config carries as a named preset.
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 from buv.validation import choice, integer, join, number, positive
 
@@ -52,9 +52,6 @@ class AlgoConfig:
             number(join(prefix, name), getattr(self, name), lo=0)
         number(join(prefix, "target_entropy"), self.target_entropy, none=True)
 
-    def to_dict(self) -> dict:
-        return asdict(self)
-
 
 @dataclass
 class TargetUpdateConfig:
@@ -76,9 +73,6 @@ class TargetUpdateConfig:
         number(join(prefix, "tau"), self.tau, 0, 1, lo_open=True, unit="(eq. 19)")
         for name in ("fa", "fq"):
             integer(join(prefix, name), getattr(self, name), 1)
-
-    def to_dict(self) -> dict:
-        return asdict(self)
 
 
 __all__ = ["ALGORITHMS", "LOSS_FUNCTIONS", "TARGET_UPDATE_KINDS", "AlgoConfig",

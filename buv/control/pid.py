@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING
 
 import torch
 from tensordict import TensorDictBase
@@ -32,7 +33,12 @@ from tensordict.utils import NestedKey
 from torchrl.data import Unbounded
 from torchrl.envs import TensorDictPrimer
 
+from buv.sim.frames import ssa
 from buv.validation import check, join, number
+
+if TYPE_CHECKING:
+    from buv.envs.task import TaskConfig
+    from buv.sim.params import SimConfig
 
 GAIN_NAMES = ("p_r", "i_r", "d_r", "p_x", "i_x", "d_x")
 WEIGHT_NAMES = ("rho_r1", "rho_r2", "rho_x1", "rho_x2")
@@ -83,10 +89,6 @@ class PIDConfig:
 
     def to_dict(self) -> dict:
         return asdict(self)
-
-
-def _wrap(a: torch.Tensor) -> torch.Tensor:
-    return torch.remainder(a + math.pi, 2 * math.pi) - math.pi
 
 
 class PIDSupervisor(TensorDictModuleBase):
@@ -155,7 +157,7 @@ class PIDSupervisor(TensorDictModuleBase):
         int_x = (state[..., INT_DX] + dx * dt).clamp(-lim_x, lim_x)
         has_prev = state[..., HAS_PREV] > 0.5
         zero = torch.zeros_like(dpsi)
-        der_r = torch.where(has_prev, _wrap(dpsi - state[..., PREV_DPSI]) / dt, zero)
+        der_r = torch.where(has_prev, ssa(dpsi - state[..., PREV_DPSI]) / dt, zero)
         der_x = torch.where(has_prev, (dx - state[..., PREV_DX]) / dt, zero)
         f_r1 = p_r * dpsi + i_r * int_r + d_r * der_r
         f_r2 = -f_r1
@@ -185,4 +187,14 @@ class PIDSupervisor(TensorDictModuleBase):
                                 default_value=0.0, expand_specs=True)
 
 
-__all__ = ["GAIN_NAMES", "PIDConfig", "PIDSupervisor", "STATE_DIM", "WEIGHT_NAMES"]
+def make_pid(config: PIDConfig | None, sim: SimConfig, task: TaskConfig, *,
+             out_key: NestedKey = "pid_action", gains: torch.Tensor | None = None
+             ) -> PIDSupervisor:
+    """The eq. 17 supervisor for the env that ``sim`` and ``task`` configure: its control period
+    and its workspace centre P_c. ``out_key="action"`` makes it a complete policy (the PID
+    baseline); ``gains`` as in ``PIDSupervisor``."""
+    return PIDSupervisor(config, sim.control_dt, task.workspace_center, out_key=out_key,
+                         gains=gains)
+
+
+__all__ = ["GAIN_NAMES", "PIDConfig", "PIDSupervisor", "STATE_DIM", "WEIGHT_NAMES", "make_pid"]

@@ -31,7 +31,7 @@ from dataclasses import dataclass, replace
 import torch
 from tensordict import TensorDict
 
-from buv.control.pid import GAIN_NAMES, PIDConfig, PIDSupervisor
+from buv.control.pid import GAIN_NAMES, PIDConfig, make_pid
 from buv.envs.task import TaskConfig
 from buv.envs.tracking import BUVTrackingEnv
 from buv.sim import SimConfig
@@ -108,8 +108,8 @@ def _evaluate_chunk(gains, config, sim, task, max_steps, quantized) -> Evaluatio
     g = gains.shape[0]
     n = g * NUM_STARTS  # vehicle i: candidate i // 4, start i % 4
     env = BUVTrackingEnv(sim=sim, task=task, num_envs=n, seed=0, check_actions=False)
-    pid = PIDSupervisor(config, sim.control_dt, [c / 1000.0 for c in task.workspace_center_mm],
-                        out_key="action", gains=gains.repeat_interleave(NUM_STARTS, 0))
+    pid = make_pid(config, sim, task, out_key="action",
+                   gains=gains.repeat_interleave(NUM_STARTS, 0))
     td = env.reset()
     td.set("pid_state", torch.zeros(n, 5))
     in_tol = torch.zeros(max_steps, n, dtype=torch.bool)
@@ -147,7 +147,7 @@ I_R = [0, 0.05, 0.1, 0.25, 0.5, 1, 2]  # [1/(rad s)]
 I_X = [0, 0.1, 0.25, 0.5, 1, 2, 4, 8]  # [1/(m s)]
 REFINE = ([0.8, 1.0, 1.25], [0.9, 1.0, 1.11], [0.95, 1.0, 1.05])  # multiplicative steps, per round
 SMALL = (0.1, 0.05, 0.02)  # per round: the non-zero value tried in place of a zero I gain [x I grid]
-PROTOTYPE = [4.0, 0.0, 4.0, 15.0, 0.0, 20.0]  # SPEC's prototype PID [Pr, Ir, Dr, Px, Ix, Dx]
+PROTOTYPE = [4.0, 0.0, 4.0, 15.0, 0.0, 20.0]  # the first prototype's PID [Pr, Ir, Dr, Px, Ix, Dx]
 
 
 def _refine(center: torch.Tensor, factors, small: float) -> torch.Tensor:
@@ -267,7 +267,7 @@ def main(argv: list[str] | None = None) -> PIDConfig:
                   f"min hold {ev.hold[i].min().item():.3f}")
     print()
     print_detail(ev, best, "CHOSEN", starts)
-    print_detail(evaluate(torch.tensor([PROTOTYPE]), base), 0, "SPEC prototype", starts)
+    print_detail(evaluate(torch.tensor([PROTOTYPE]), base), 0, "first prototype", starts)
     q = evaluate(ev.gains[best:best + 1], base, quantized=True)
     print("robustness (information only):")
     print_detail(q, 0, "CHOSEN with actions quantised to 0.1, halves away from zero, no Gompertz",

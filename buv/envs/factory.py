@@ -100,8 +100,7 @@ def mdp_transforms(cfg: EnvConfig, seed: int | None = None) -> list[Transform]:
     reward on the true state, then the state disturbance, then the observation; on the action
     side the shaping acts first, then the control disturbance, then pushes."""
     task = cfg.task
-    p_c = tuple(v / 1000.0 for v in task.workspace_center_mm)
-    tol = task.tolerance_mm / 1000.0
+    p_c, tol = task.workspace_center, task.tolerance
     base = 0 if seed is None else int(seed)
     d = cfg.disturbance
     ts: list[Transform] = [TrackingReward(p_c, cfg.reward), TrackingMetrics()]

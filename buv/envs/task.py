@@ -65,3 +65,14 @@ class TaskConfig:
         positive(join(prefix, "tolerance_mm"), self.tolerance_mm, unit="[mm]")
         integer(join(prefix, "max_steps"), self.max_steps, 1)
         number(join(prefix, "lost_time"), self.lost_time, lo=0, unit="[s]")
+
+    @property
+    def workspace_center(self) -> tuple[float, float]:
+        """P_c = (x_c, y_c) [m] in the body frame (the config holds it in mm)."""
+        x, y = self.workspace_center_mm
+        return x / 1000.0, y / 1000.0
+
+    @property
+    def tolerance(self) -> float:
+        """epsilon of eq. 2 [m]."""
+        return self.tolerance_mm / 1000.0

@@ -12,7 +12,6 @@ tensordict is applied over the step (pushes; see ``buv.transforms.RandomPush``).
 
 from __future__ import annotations
 
-import math
 import numbers
 
 import torch
@@ -24,12 +23,8 @@ from buv.envs.task import TaskConfig
 from buv.sim import BUVSimulator, SimConfig
 from buv.sim.camera import in_view, in_view_polar
 from buv.sim.dynamics import F1, F2, PSI, R, U, X
+from buv.sim.frames import world_to_body
 from buv.sim.simulator import target_body
-
-RAW_KEYS = (
-    "vehicle_pose", "vehicle_velocity", "fin_frequency", "fin_command", "target_body",
-    "target_world", "in_view", "in_tolerance", "time_out_of_view", "step_count",
-)
 
 
 class BUVTrackingEnv(EnvBase):
@@ -70,8 +65,8 @@ class BUVTrackingEnv(EnvBase):
         self._pool: torch.Tensor | None = None  # random start poses not handed out yet
         self._set_seed(seed)
         dev, f32 = self.device, torch.float32
-        self._p_c = torch.tensor(task.workspace_center_mm, device=dev, dtype=f32) / 1000.0
-        self._tol = task.tolerance_mm / 1000.0
+        self._p_c = torch.tensor(task.workspace_center, device=dev, dtype=f32)
+        self._tol = task.tolerance
         self._fixed = torch.tensor(task.start.fixed_mm, device=dev, dtype=f32) / 1000.0
         n = num_envs
         self.step_count = torch.zeros(n, 1, dtype=torch.int64, device=dev)
@@ -159,10 +154,8 @@ class BUVTrackingEnv(EnvBase):
 
     def _sees_origin(self, pose: torch.Tensor) -> torch.Tensor:
         """Whether a vehicle at ``pose`` [..., 3] sees the target at the world origin."""
-        cos, sin = torch.cos(pose[..., 2]), torch.sin(pose[..., 2])
-        dx, dy = -pose[..., 0], -pose[..., 1]
-        body = torch.stack((cos * dx + sin * dy, -sin * dx + cos * dy), -1)
-        return in_view(body, self.sim_cfg.camera)
+        body = world_to_body(-pose[..., 0], -pose[..., 1], pose[..., 2])
+        return in_view(torch.stack(body, -1), self.sim_cfg.camera)
 
     # --- observation ------------------------------------------------------------------------
     def _observe(self) -> dict[str, torch.Tensor]:
@@ -241,6 +234,3 @@ def observe(state: torch.Tensor, target_pos: torch.Tensor, p_c: torch.Tensor, to
     return (state[X:PSI + 1].T.contiguous(), state[U:R + 1].T.contiguous(),
             state[F1:F2 + 1].T.contiguous(), tb, seen, in_tol)
 
-
-def wrap_angle(a: torch.Tensor) -> torch.Tensor:
-    return torch.remainder(a + math.pi, 2 * math.pi) - math.pi

@@ -39,7 +39,7 @@ from tensordict import TensorDictBase
 from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
-from buv.control import PIDConfig, PIDSupervisor
+from buv.control import PIDConfig, make_pid
 from buv.envs import EnvConfig, make_env
 from buv.load import PolicyLoadError as CheckpointLoadError
 
@@ -79,8 +79,7 @@ def pid_controller(pid_cfg: PIDConfig | None = None, label: str = "pid",
     pid_cfg.validate()
 
     def build(env_cfg: EnvConfig):
-        p_c = [v / 1000.0 for v in env_cfg.task.workspace_center_mm]
-        pid = PIDSupervisor(pid_cfg, env_cfg.sim.control_dt, p_c, out_key="action")
+        pid = make_pid(pid_cfg, env_cfg.sim, env_cfg.task, out_key="action")
         return pid, [pid.make_primer()]
 
     return Controller(label, "pid", build, base_env, {"gains": pid_cfg.to_dict()})
@@ -219,7 +218,7 @@ def rollout(env: EnvBase, policy, max_steps: int | None = None) -> Episodes:
     traj = torch.stack(steps, dim=1)  # [N, T]
     fixed = torch.tensor(ec.task.start.fixed_mm, dtype=torch.float32)
     idx = torch.arange(n) % fixed.shape[0]
-    p_c = tuple(v / 1000.0 for v in ec.task.workspace_center_mm)
+    p_c = ec.task.workspace_center
     return Episodes(traj=traj, initial=initial, starts_mm=fixed[idx], start_index=idx,
                     repeat=torch.arange(n) // fixed.shape[0], control_dt=ec.sim.control_dt, p_c=p_c)
 

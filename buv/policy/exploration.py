@@ -15,7 +15,7 @@ decay 0.99999 per frame brings 0.3 to the 0.1 floor after ln(3)/1e-5 ~ 110,000 f
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from typing import Any
 
 import torch
@@ -54,9 +54,6 @@ class ExplorationConfig:
             number(join(prefix, name), getattr(self, name), lo=0, unit="[action units]")
         number(join(prefix, "decay"), self.decay, 0, 1, lo_open=True)
         choice(join(prefix, "unit"), self.unit, SCHEDULE_UNITS)
-
-    def to_dict(self) -> dict:
-        return asdict(self)
 
 
 class ScheduleCounter(TensorDictModuleBase):

@@ -10,15 +10,15 @@ imitated (``aux_weight``, our extension, see ``buv.algorithms.learner``).
 
 Decay: the paper's 0.999 per t leaves t's unit open. Our default counts frames (vehicle control
 steps summed over the vehicles) with decay 0.99997: PRO_t halves every ln(2)/3e-5 ~ 23,000 frames
-(~1,450 vector steps of 16 vehicles, the halving period of the prototype that learned in
-SPEC.md) and crosses the 0.01 floor after ~150,000 frames, i.e. about half-way into a ~5-minute
+(~1,450 vector steps of 16 vehicles, the halving period of this project's first prototype, which
+learned) and crosses the 0.01 floor after ~150,000 frames, i.e. about half-way into a ~5-minute
 CPU run at ~1,000 frames/s.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import torch
 from tensordict import TensorDictBase
@@ -45,9 +45,6 @@ class SupervisionConfig:
         number(join(prefix, "decay"), self.decay, 0, 1, lo_open=True)
         choice(join(prefix, "unit"), self.unit, SCHEDULE_UNITS)
         number(join(prefix, "aux_weight"), self.aux_weight, lo=0)
-
-    def to_dict(self) -> dict:
-        return asdict(self)
 
 
 class SupervisionMixer(ScheduleCounter):

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import torch
 
+from buv.sim.frames import body_to_world, ssa
 from buv.sim.params import VehicleParams
 
 STATE_DIM = 8
@@ -71,10 +72,10 @@ def derivative(s: torch.Tensor, cmd: tuple[torch.Tensor, torch.Tensor],
     fx = t1 + t2 + wrench[0] + m22 * v * r - (du + duu * u.abs()) * u
     fy = wrench[1] - m11 * u * r - (dv + dvv * v.abs()) * v
     mz = d * (t1 - t2) + wrench[2] - (m22 - m11) * u * v - (dr + drr * r.abs()) * r
-    cos, sin = torch.cos(psi), torch.sin(psi)
+    x_dot, y_dot = body_to_world(u, v, psi)  # eta_dot = R(psi) nu
     return torch.stack((
-        u * cos - v * sin,
-        u * sin + v * cos,
+        x_dot,
+        y_dot,
         r,
         fx * inv_m11,
         fy * inv_m22,
@@ -99,5 +100,4 @@ def rk4_step(s: torch.Tensor, cmd: torch.Tensor, wrench: torch.Tensor, coef: tor
         k4 = derivative(torch.add(s, k3, alpha=dt), u, w, c, inflow_loss)
         # s + dt/6 (k1 + 2 k2 + 2 k3 + k4), in fused adds (fewer eager ops per substep)
         s = torch.add(s, torch.add(k1, k2 + k3, alpha=2.0) + k4, alpha=sixth)
-    psi = torch.remainder(s[PSI] + torch.pi, 2 * torch.pi) - torch.pi
-    return torch.cat((s[:PSI], psi[None], s[PSI + 1:]))
+    return torch.cat((s[:PSI], ssa(s[PSI])[None], s[PSI + 1:]))

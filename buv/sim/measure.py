@@ -3,7 +3,8 @@
     python -m buv.sim.measure
 
 prints a markdown table of top speeds, rise times, spin rate, one-fin turn, coasting and braking,
-next to the figures ``shared/model-parameters.md`` predicts for the default parameters. Every
+next to the figures estimated when the parameters were chosen (an independent simulation of the
+same coupled model, ``docs/model.md``). Every
 figure comes from the batched simulator itself (``BUVSimulator``, RK4 at ``physics_dt``), run with
 the control period set equal to ``physics_dt`` so that times are resolved to one RK4 step, and in
 float64 so that the figures do not depend on rounding. The commands are constant over each run, so
@@ -140,7 +141,7 @@ def random_peaks(cfg: SimConfig, n: int = 4096, seconds: float = 100.0,
             "peak_r": float(peak[2])}
 
 
-# (key, quantity, unit, figure from shared/model-parameters.md, format)
+# (key, quantity, unit, figure estimated when the parameters were chosen, format)
 ROWS = (
     ("top_speed_1.0", "top speed, f = (1, 1)", "mm/s", "146", "{:.1f}"),
     ("top_speed_0.5", "top speed, f = (0.5, 0.5)", "mm/s", "59", "{:.1f}"),
@@ -170,7 +171,7 @@ ROWS = (
 
 def table(results: dict[str, float]) -> str:
     """The measured figures as a markdown table."""
-    lines = ["| quantity | measured | unit | model-parameters.md |", "|---|---|---|---|"]
+    lines = ["| quantity | measured | unit | estimated |", "|---|---|---|---|"]
     for key, name, unit, ref, fmt in ROWS:
         lines.append(f"| {name} | {fmt.format(results[key])} | {unit} | {ref} |")
     return "\n".join(lines)

@@ -1,8 +1,8 @@
 """Plant parameters of the two-fin BUV (SI units inside the model).
 
-The paper publishes no plant model; these defaults are the sourced estimates of
-``shared/model-parameters.md`` (Fossen 3-DOF maneuvering form). ``docs/model.md`` gives each
-value's basis and what the simulator measures with it. ``conf/sim/default.yaml`` mirrors these
+The paper publishes no plant model; these defaults are sourced estimates in Fossen's 3-DOF
+maneuvering form. ``docs/model.md`` gives each value's basis and what the simulator measures with
+it. ``conf/sim/default.yaml`` mirrors these
 defaults for Hydra; a test keeps the two equal.
 """
 

@@ -13,6 +13,7 @@ import torch
 from buv.sim import dynamics
 from buv.sim.camera import in_view_polar
 from buv.sim.dynamics import COEF, F1, F2, PSI, C, R, U, X, Y
+from buv.sim.frames import world_to_body
 from buv.sim.params import SimConfig
 from buv.sim.target import TargetConfig, TargetMotion
 
@@ -20,11 +21,7 @@ from buv.sim.target import TargetConfig, TargetMotion
 def target_body(state: torch.Tensor, target_pos: torch.Tensor) -> torch.Tensor:
     """[N, 3]: targets at world ``target_pos`` [N, 2] seen from vehicles in ``state`` [8, N]:
     x_o, y_o [m] in the body frame and the bearing atan2(y_o, x_o) [rad]."""
-    dx = target_pos[:, 0] - state[X]
-    dy = target_pos[:, 1] - state[Y]
-    cos, sin = torch.cos(state[PSI]), torch.sin(state[PSI])
-    xb = cos * dx + sin * dy
-    yb = -sin * dx + cos * dy
+    xb, yb = world_to_body(target_pos[:, 0] - state[X], target_pos[:, 1] - state[Y], state[PSI])
     return torch.stack((xb, yb, torch.atan2(yb, xb)), -1)
 
 

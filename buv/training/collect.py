@@ -19,13 +19,6 @@ from buv.envs import EnvConfig, make_env
 INIT_POLICIES = ("random", "pid")
 
 
-def make_pid(pid_cfg, env_cfg: EnvConfig, out_key: str = "pid_action") -> PIDSupervisor:
-    """The eq. 17 supervisor for this env (control period and P_c from the env config);
-    ``out_key="action"`` makes it a complete policy (the PID baseline)."""
-    p_c = [v / 1000.0 for v in env_cfg.task.workspace_center_mm]
-    return PIDSupervisor(pid_cfg, env_cfg.sim.control_dt, p_c, out_key=out_key)
-
-
 def make_train_env(num_envs: int, env_cfg: EnvConfig, pid: PIDSupervisor | None, device="cpu",
                    seed: int | None = None) -> EnvBase:
     """``buv.make_env(num_envs)`` with the PID's state primer appended when a PID runs."""
@@ -35,20 +28,18 @@ def make_train_env(num_envs: int, env_cfg: EnvConfig, pid: PIDSupervisor | None,
 
 class WarmupPolicy(TensorDictModuleBase):
     """Runs ``policy`` (so every key it writes exists in every batch), then, while ``active``,
-    replaces the executed ``action`` by a uniform random one or by ``pid_action`` and marks it in
-    ``supervised``. ``pid`` is run here only when ``policy`` does not run one itself."""
+    replaces the executed ``action`` by a uniform random one or by ``pid_action`` (which
+    ``policy`` must write in ``pid`` mode) and marks it in ``supervised``."""
 
-    def __init__(self, policy, mode: str, pid: PIDSupervisor | None = None):
+    def __init__(self, policy, mode: str):
         super().__init__()
-        self.policy, self.mode, self.pid = policy, mode, pid
-        self.in_keys = list(getattr(policy, "in_keys", [])) + (list(pid.in_keys) if pid else [])
+        self.policy, self.mode = policy, mode
+        self.in_keys = list(getattr(policy, "in_keys", []))
         self.out_keys = list(dict.fromkeys([*getattr(policy, "out_keys", []), "action", "supervised"]))
         self.active = True
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
         td = self.policy(td)
-        if self.pid is not None:
-            td = self.pid(td)
         action = td.get("action")
         if self.active:
             if self.mode == "random":

@@ -126,9 +126,9 @@ def evaluate_policy(env_cfg: EnvConfig, policy, hold_min: float = 0.95, device="
 def evaluate_pid(pid_cfg, env_cfg: EnvConfig, hold_min: float = 0.95, device="cpu",
                  seed: int = 0) -> EpisodeStats:
     """The PID supervisor alone from the same starts: the baseline the policy should beat."""
-    from buv.training.collect import make_pid
+    from buv.control import make_pid
 
-    pid = make_pid(pid_cfg, env_cfg, out_key="action")
+    pid = make_pid(pid_cfg, env_cfg.sim, env_cfg.task, out_key="action")
     env = make_eval_env(env_cfg, device, seed=seed, transforms=[pid.make_primer()])
     return run_episodes(env, pid, hold_min)
 

@@ -1,5 +1,5 @@
 # @package env.sim
-# The plant of shared/model-parameters.md (buv.sim.params.SimConfig's defaults, kept equal by
+# The plant of docs/model.md (buv.sim.params.SimConfig's defaults, kept equal by
 # tests/test_config.py::test_sim_default_yaml_equals_simconfig_defaults). SI units.
 vehicle:
   mass: 8.0          # m [kg]
