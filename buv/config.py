@@ -5,11 +5,12 @@ learning rate, an unknown algorithm) before anything is built.
 
 The sections of each concern live with the code that uses them and are reused here, not copied:
 ``env`` is ``buv.envs.EnvConfig`` (its ``sim``, ``task`` and ``disturbance`` are the Hydra groups
-``sim``, ``task``, ``disturbance``), ``algo`` / ``target_update`` come from ``buv.algorithms``,
+``sim``, ``task``, ``disturbance``), ``algo`` / ``target_update`` come from ``buv.algorithms``
+(``algo`` is the config dataclass of the registry entry that ``algo.name`` names),
 ``model`` from ``buv.models``, ``exploration`` / ``supervision`` from ``buv.policy``, ``replay``
 from ``buv.replay`` and ``pid`` from ``buv.control``. The loop's own sections are below.
 
-Usable without Hydra: ``load_config({"algo": {"name": "td3"}, "total_frames": 1000})``.
+Usable without Hydra: ``load_config({"algo": {"name": <a registry name>}, "total_frames": 1000})``.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from buv.algorithms import AlgoConfig, TargetUpdateConfig
+from buv.algorithms import ALGORITHMS, DEFAULT, AlgoConfig, TargetUpdateConfig, get_algorithm
 from buv.control import PIDConfig
 from buv.envs import EnvConfig
 from buv.models import ModelConfig
@@ -112,7 +113,7 @@ class TrainConfig:
     num_envs: int = 16  # N: vehicles simulated in parallel (one batched env)
     device: str = "cpu"  # torch device of envs, nets and buffer
     resume: str | None = None  # a run dir (or .pt) to continue from; output goes to that run dir
-    algo: AlgoConfig = field(default_factory=AlgoConfig)
+    algo: AlgoConfig = field(default_factory=ALGORITHMS[DEFAULT].config)  # the entry's own dataclass
     model: ModelConfig = field(default_factory=ModelConfig)
     target_update: TargetUpdateConfig = field(default_factory=TargetUpdateConfig)
     exploration: ExplorationConfig = field(default_factory=ExplorationConfig)
@@ -145,12 +146,14 @@ class TrainConfig:
         integer("num_envs", self.num_envs, 1)
         check("device", self.device, bool(DEVICES.match(self.device)),
               "cpu, cuda, cuda:<i> or mps")
-        for key in ("algo", "model", "target_update", "exploration", "supervision", "pid",
+        get_algorithm(self.algo.name).check(self.algo, "algo")  # of the entry algo.name names
+        for key in ("model", "target_update", "exploration", "supervision", "pid",
                     "replay", "collector", "eval", "logger", "checkpoint", "env"):
             getattr(self, key).validate(key)
         fpb = self.collector.frames_per_batch
         check("collector.frames_per_batch", fpb, fpb % self.num_envs == 0,
               f"a multiple of num_envs={self.num_envs}")
+
 
 # --- loading ------------------------------------------------------------------------------------
 def _check_known_keys(node: DictConfig, schema: DictConfig, prefix: str = "") -> None:
@@ -176,19 +179,28 @@ def _check_known_keys(node: DictConfig, schema: DictConfig, prefix: str = "") ->
 def load_config(cfg: DictConfig | Mapping[str, Any] | TrainConfig | None = None) -> TrainConfig:
     """Merge ``cfg`` (Hydra's composed config, a plain mapping, or a ``TrainConfig``) onto the
     schema, convert to dataclasses and validate. Wrong keys, types and values raise
-    ``ConfigError`` naming the key. Hydra's own ``hydra`` node, if present, is ignored."""
+    ``ConfigError`` naming the key. Hydra's own ``hydra`` node, if present, is ignored. The
+    ``algo`` section is typed by the config dataclass of the entry its ``name`` names."""
     schema = OmegaConf.structured(TrainConfig)
     try:
         if isinstance(cfg, TrainConfig):
-            merged = OmegaConf.merge(schema, OmegaConf.structured(cfg))
+            node = OmegaConf.structured(cfg)
         elif cfg is not None:
             node = cfg if isinstance(cfg, DictConfig) else OmegaConf.create(dict(cfg))
             node = OmegaConf.masked_copy(node, [k for k in node.keys() if k != "hydra"]) \
                 if "hydra" in node else node
-            _check_known_keys(node, schema)
-            merged = OmegaConf.merge(schema, node)
         else:
-            merged = schema
+            node = OmegaConf.create({})
+        name = OmegaConf.select(node, "algo.name", default=DEFAULT)
+        entry = get_algorithm(name)
+        typed = OmegaConf.get_type(node.algo) if isinstance(node.get("algo"), DictConfig) else None
+        check("algo.name", name, typed in (None, dict) or typed is entry.config,  # algo=a algo.name=b
+              f"the algorithm whose config this is, a {getattr(typed, '__name__', typed)} "
+              f"(choose the algorithm with algo={name}, which brings its "
+              f"{entry.config.__name__})")
+        schema.algo = OmegaConf.structured(entry.config)
+        _check_known_keys(node, schema)
+        merged = OmegaConf.merge(schema, node)
         out: TrainConfig = OmegaConf.to_object(merged)
     except OmegaConfBaseException as err:
         key = getattr(err, "full_key", None)
@@ -206,8 +218,16 @@ def to_container(cfg: TrainConfig) -> dict:
 def register_configs() -> None:
     """Store the schema behind ``conf/config.yaml`` (whose defaults list starts with
     ``train_schema``): every group file then merges into a typed node, so that a typo'd key or a
-    wrong type fails while Hydra composes, naming the key."""
-    ConfigStore.instance().store(name="train_schema", node=TrainConfig)
+    wrong type fails while Hydra composes, naming the key. Each registered algorithm's config is
+    stored as ``algo/<name>_schema``, which its ``conf/algo/<name>.yaml`` extends (its defaults
+    list), so each ``algo`` option is typed by its own dataclass; the primary schema types
+    ``algo`` by their common base, which every one of them extends."""
+    cs = ConfigStore.instance()
+    node = OmegaConf.structured(TrainConfig)
+    node.algo = OmegaConf.structured(AlgoConfig)
+    cs.store(name="train_schema", node=node)
+    for algo in ALGORITHMS.values():
+        cs.store(group="algo", name=f"{algo.name}_schema", node=algo.config)
 
 
 register_configs()

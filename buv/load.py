@@ -37,7 +37,7 @@ class PolicyLoadError(ValueError):
 class TrainedPolicy(TensorDictModuleBase):
     """A trained actor: ``observation`` -> ``action`` (a tensor, or a TensorDict written in place).
 
-    Attributes: ``actor`` (the TorchRL module of ``buv.models.make_actor``), ``config`` (the run's
+    Attributes: ``actor`` (the TorchRL module of its algorithm entry's ``make_actor``), ``config`` (the run's
     ``buv.config.TrainConfig``), ``deterministic``, ``info`` (checkpoint file, run dir, frames,
     the training evaluation stored with it).
     """
@@ -115,7 +115,7 @@ def load_policy(run_dir_or_pt: str | os.PathLike, deterministic: bool = True,
                 device: torch.device | str = "cpu", name: str = "best") -> TrainedPolicy:
     """The trained actor of a run dir (its ``best.pt``, else ``last.pt``; ``name="last"`` for the
     final one) or of a ``.pt`` file, in eval mode, on ``device`` (see the module docstring)."""
-    from buv.models import make_actor
+    from buv.algorithms import get_algorithm
     from buv.training.checkpoint import CheckpointError, load_checkpoint
 
     file = resolve_policy_file(run_dir_or_pt, name)
@@ -124,7 +124,7 @@ def load_policy(run_dir_or_pt: str | os.PathLike, deterministic: bool = True,
     except CheckpointError as err:
         raise PolicyLoadError(str(err)) from err
     cfg = _config_of(state, file)
-    actor = make_actor(cfg.algo.name, cfg.model, device=device)
+    actor = get_algorithm(cfg.algo.name).make_actor(cfg.model, device=device)
     try:
         actor.load_state_dict(state["actor"])
     except (KeyError, RuntimeError) as err:

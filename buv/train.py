@@ -1,11 +1,11 @@
-"""``python -m buv.train``: Algorithm 1 of the paper (DDPG, TD3 or SAC, with or without the PID
-supervisor) on the batched BUV env, configured by Hydra (``conf/config.yaml``, schema in
-``buv.config``).
+"""``python -m buv.train``: Algorithm 1 of the paper (any algorithm of ``buv.algorithms.registry``,
+with or without the PID supervisor) on the batched BUV env, configured by Hydra
+(``conf/config.yaml``, schema in ``buv.config``).
 
-    python -m buv.train                                  # DDPG + PID + PER + periodic targets, static target
-    python -m buv.train algo=sac supervision=none logger=csv total_frames=50000
+    python -m buv.train                                  # the paper's algorithm + PID + PER + periodic targets
+    python -m buv.train algo=<name> supervision=none logger=csv total_frames=50000
     python -m buv.train experiment=method3 seed=2       # Table I's methods; experiment=paper
-    python -m buv.train -m algo=ddpg,td3,sac seed=0,1   # a sweep (joblib launcher)
+    python -m buv.train -m algo=<name>,<name> seed=0,1  # a sweep (joblib launcher)
     python -m buv.train resume=runs/2025-01-01/12-00-00 # continue a stopped run in its run dir
 
 Outputs, in Hydra's run dir: ``.hydra/``, ``train.log``, ``metrics.csv``, ``checkpoints/last.pt``
@@ -23,10 +23,9 @@ from pathlib import Path
 
 import torch
 
-from buv.algorithms import Learner
+from buv.algorithms import Learner, get_algorithm
 from buv.config import ConfigError, TrainConfig, load_config, to_container
 from buv.control import make_pid
-from buv.models import make_actor, make_critic
 from buv.policy import make_exploration_policy
 from buv.replay import make_replay_buffer
 from buv.training.checkpoint import (
@@ -56,8 +55,9 @@ def train(cfg: TrainConfig, run_dir: str | Path) -> dict[str, float]:
     run_dir, eval_seed = Path(run_dir), cfg.seed + 10_000
     pid = make_pid(cfg.pid, cfg.env.sim, cfg.env.task) if cfg.needs_pid else None
     env = make_train_env(cfg.num_envs, cfg.env, pid, cfg.device, seed=cfg.seed)
-    actor = make_actor(cfg.algo.name, cfg.model, env.action_spec, cfg.device)
-    critic = make_critic(cfg.algo.name, cfg.model, cfg.device)
+    algorithm = get_algorithm(cfg.algo.name)
+    actor = algorithm.make_actor(cfg.model, env.action_spec, cfg.device)
+    critic = algorithm.make_critic(cfg.model, cfg.device)
     policy, schedules = make_exploration_policy(actor, cfg.exploration, cfg.supervision, pid,
                                                 seed=cfg.seed)
     behaviour = WarmupPolicy(policy, cfg.init_policy)

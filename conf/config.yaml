@@ -3,8 +3,8 @@
 # sized to finish in under 10 minutes on 2 CPU cores. Schema and per-key docs: buv/config.py.
 defaults:
   - train_schema          # buv.config.TrainConfig: types every key below
-  - _self_
-  - algo: ddpg            # ddpg | td3 | sac
+  - algo: ddpg            # ddpg | td3 | sac | redq | crossq (buv.algorithms.registry)
+  - _self_                # after algo: each algo option brings its schema's defaults
   - supervision: pid      # pid | none
   - replay: prioritized   # prioritized | uniform
   - exploration: decay    # decay | none

@@ -10,13 +10,14 @@ from hydra import compose, initialize_config_dir
 from hydra.errors import ConfigCompositionException, MissingConfigException
 from omegaconf import OmegaConf
 
+from buv.algorithms import ALGORITHMS, DEFAULT
 from buv.config import ConfigError, TrainConfig, load_config, to_container
 from buv.sim.params import SimConfig
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
 
 GROUPS = {
-    "algo": ["ddpg", "td3", "sac"],
+    "algo": list(ALGORITHMS),  # one YAML per registry entry
     "supervision": ["pid", "none"],
     "replay": ["prioritized", "uniform"],
     "exploration": ["decay", "none"],
@@ -160,16 +161,51 @@ def test_wrong_type_or_unknown_key_fails_while_composing_naming_the_key(override
 def test_unknown_algorithm_group_option_lists_the_available_ones():
     with pytest.raises(MissingConfigException) as err:
         composed("algo=ppo")
-    assert "ddpg" in str(err.value) and "sac" in str(err.value)
+    assert all(name in str(err.value) for name in ALGORITHMS)
 
 
-def test_load_config_works_without_hydra_and_checks_the_same_things():
-    cfg = load_config({"algo": {"name": "td3"}, "total_frames": 1000, "env": {"task": {"max_steps": 50}}})
-    assert cfg.algo.name == "td3" and cfg.env.task.max_steps == 50
+def _foreign_key(name: str) -> str:
+    """A key of another algorithm's config that ``name``'s config does not have."""
+    own = set(OmegaConf.structured(ALGORITHMS[name].config).keys())
+    for other in ALGORITHMS.values():
+        extra = set(OmegaConf.structured(other.config).keys()) - own
+        if extra:
+            return sorted(extra)[0]
+    raise AssertionError("every algorithm has the same keys")
+
+
+@pytest.mark.parametrize("name", list(ALGORITHMS))
+def test_each_algo_option_is_typed_by_its_own_dataclass(name):
+    cfg = composed(f"algo={name}")
+    assert type(cfg.algo) is ALGORITHMS[name].config and cfg.algo.name == name
+    assert cfg.algo.gamma == 0.98  # the tuned default run's gamma survives each option's schema
+    assert composed(f"algo={name}", "experiment=paper").algo.gamma == 0.9
+    key = _foreign_key(name)
+    with pytest.raises(ConfigCompositionException) as err:
+        composed(f"algo={name}", f"algo.{key}=1")
+    assert f"algo.{key}" in f"{err.value} {err.value.__cause__}"
+    with pytest.raises(ConfigError, match=f"algo.{key}"):
+        load_config({"algo": {"name": name, key: 1}})
+
+
+def test_algo_name_must_match_the_algo_option_and_be_registered():
+    other = next(n for n in ALGORITHMS if n != DEFAULT)
+    with pytest.raises(ConfigError, match=rf"algo.name='{other}'.*algo={other}"):
+        composed(f"algo.name={other}")
+    with pytest.raises(ConfigError, match=r"algo.name='ppo'.*must be one of"):
+        load_config({"algo": {"name": "ppo"}})
+
+
+@pytest.mark.parametrize("name", list(ALGORITHMS))
+def test_load_config_works_without_hydra_and_checks_the_same_things(name):
+    cfg = load_config({"algo": {"name": name}, "total_frames": 1000, "env": {"task": {"max_steps": 50}}})
+    assert cfg.algo.name == name and cfg.env.task.max_steps == 50
+    assert type(cfg.algo) is ALGORITHMS[name].config
     assert load_config(None) == TrainConfig()
     assert load_config(cfg) == cfg
     with pytest.raises(ConfigError, match="algo.actor_lr"):
         load_config({"algo": {"actor_lr": "x"}})
     with pytest.raises(ConfigError, match="nope"):
         load_config({"nope": 1})
-    assert to_container(cfg)["algo"]["name"] == "td3"
+    assert to_container(cfg)["algo"]["name"] == name
+    assert load_config(to_container(cfg)) == cfg  # a saved config reloads as the same dataclass

@@ -1,17 +1,18 @@
-"""The Learner: one gradient step per call for DDPG, TD3 and SAC, priorities, delays, determinism."""
+"""The Learner: one gradient step per call for every registered algorithm, priorities, delays,
+optimizer groups, determinism."""
 
 import pytest
 import torch
 from tensordict import TensorDict
 
 import buv
-from buv.algorithms import AlgoConfig, Learner, TargetUpdateConfig
+from buv.algorithms import ALGORITHMS, EntropyConfig, Learner, TargetUpdateConfig, get_algorithm
 from buv.config import load_config
-from buv.models import make_actor, make_critic
 from buv.replay import ReplayConfig, make_replay_buffer
 
 torch.set_num_threads(1)
-ALGOS = ["ddpg", "td3", "sac"]
+ALGOS = list(ALGORITHMS)
+ENTROPY_ALGOS = [n for n, a in ALGORITHMS.items() if issubclass(a.config, EntropyConfig)]
 
 
 @pytest.fixture(scope="module")
@@ -28,9 +29,10 @@ def transitions(env):
 
 def _learner(algo, env, seed=0, target=None, aux_weight=0.0, **algo_kw):
     torch.manual_seed(seed)
-    actor = make_actor(algo, action_spec=env.action_spec)
-    critic = make_critic(algo)
-    return Learner(AlgoConfig(name=algo, **algo_kw), target or TargetUpdateConfig(), actor,
+    entry = get_algorithm(algo)
+    actor = entry.make_actor(action_spec=env.action_spec)
+    critic = entry.make_critic()
+    return Learner(entry.config(**algo_kw), target or TargetUpdateConfig(), actor,
                    critic, env.action_spec, aux_weight=aux_weight)
 
 
@@ -97,15 +99,16 @@ def test_td3_updates_actor_and_its_target_only_every_policy_delay_updates(env, t
     assert learner.num_updates == 6 and learner.num_actor_updates == 3
 
 
-def test_sac_tunes_alpha_unless_fixed(env, transitions):
+@pytest.mark.parametrize("algo", ENTROPY_ALGOS)
+def test_entropy_algorithms_tune_alpha_unless_fixed(algo, env, transitions):
     batch = transitions[:32].clone()
-    tuned = _learner("sac", env)
+    tuned = _learner(algo, env)
     a0 = tuned.loss_module.log_alpha.detach().clone()
     for _ in range(5):
         m = tuned.update(batch)
     assert not torch.equal(a0, tuned.loss_module.log_alpha.detach())
     assert "alpha" in m and "loss_alpha" in m
-    fixed = _learner("sac", env, fixed_alpha=True)
+    fixed = _learner(algo, env, fixed_alpha=True)
     a0 = fixed.loss_module.log_alpha.detach().clone()
     for _ in range(3):
         fixed.update(batch)
@@ -179,6 +182,53 @@ def test_grad_clipping_reports_norms_and_keeps_metric_keys_stable(algo, env, tra
     assert second["grad_norm_critic"] > 0
 
 
-def test_invalid_config_is_rejected_before_building(env):
+@pytest.mark.parametrize("algo", ALGOS)
+def test_invalid_config_is_rejected_before_building(algo, env):
     with pytest.raises(ValueError, match=r"^algo\.critic_lr=-0\.001 is not allowed"):
-        load_config({"algo": {"critic_lr": -1e-3}})
+        load_config({"algo": {"name": algo, "critic_lr": -1e-3}})
+
+
+def test_a_config_of_another_algorithm_is_rejected(env):
+    first, other = ALGOS[0], ALGOS[1]
+    cfg = get_algorithm(other).config(name=first)
+    with pytest.raises(ValueError, match=rf"algo.name='{first}'.*algo={first}"):
+        get_algorithm(first).check(cfg)
+
+
+@pytest.mark.parametrize("algo", ALGOS)
+def test_optimizer_groups_train_every_trainable_parameter_exactly_once(algo, env, transitions):
+    learner = _learner(algo, env)
+    grouped = [id(p) for params in learner.params.values() for p in params]
+    assert len(grouped) == len(set(grouped))
+    trainable = {id(p) for p in learner.loss_module.parameters() if p.requires_grad}
+    assert set(grouped) == trainable
+    assert set(learner.optimizers) == set(learner.params) >= {"actor", "critic"}
+    m = learner.update(transitions[:16].clone())  # every group's term is a logged loss
+    assert {f"loss_{term}" for term in learner.optimizers} <= set(m.keys())
+
+
+@pytest.mark.parametrize("algo", ALGOS)
+def test_every_update_moves_the_critics_and_td_error_is_the_absolute_td_error(algo, env,
+                                                                                 transitions):
+    learner = _learner(algo, env)
+    lm = learner.loss_module
+    before = [p.detach().clone() for p in learner.params["critic"]]
+    batch = transitions[:32].clone()
+    learner.update(batch)
+    assert any(not torch.equal(b, p) for b, p in zip(before, learner.params["critic"], strict=True))
+    assert (batch["td_error"] >= 0).all() and batch["td_error"].max() < 1e3
+    targets = [k for k, _ in lm.named_children() if k.startswith("target_")]  # as SoftUpdate finds them
+    assert bool(targets) == get_algorithm(algo).target_networks
+    assert (learner.target_updater is None) == (not get_algorithm(algo).target_networks)
+
+
+def test_redq_keeps_an_ensemble_and_crossq_batch_norm_statistics_move(env, transitions):
+    redq = _learner("redq", env)
+    assert redq.loss_module.qvalue_network_params.batch_size[0] == 10
+    crossq = _learner("crossq", env)
+    stats = [v for k, v in crossq.loss_module.qvalue_network_params.items(True, True)
+             if k[-1] == "running_mean"]
+    assert stats
+    before = [s.clone() for s in stats]
+    crossq.update(transitions[:32].clone())
+    assert all(not torch.equal(b, s) for b, s in zip(before, stats, strict=True))

@@ -1,4 +1,5 @@
-"""The Fig. 4 networks: exact layers, activations, output range, SAC's deterministic mode."""
+"""The Fig. 4 networks: exact layers, activations, output range, the stochastic actor's
+deterministic mode, the batch-normalised critic option."""
 
 import pytest
 import torch
@@ -27,21 +28,20 @@ FIG4A = [("Linear", 6, 200), ("ReLU6",), ("Linear", 200, 200), ("ReLU6",),
          ("Linear", 200, 10), ("ReLU",)]
 
 
-@pytest.mark.parametrize("algo", ["ddpg", "td3"])
-def test_deterministic_actor_has_fig4a_layers_and_tanh_output(algo):
-    actor = make_actor(algo)
+def test_deterministic_actor_has_fig4a_layers_and_tanh_output():
+    actor = make_actor()
     assert _layers(actor.module) == FIG4A + [("Linear", 10, 2), ("Tanh",)]
 
 
-def test_sac_actor_uses_the_same_trunk_with_loc_and_scale_head():
-    actor = make_actor("sac")
+def test_stochastic_actor_uses_the_same_trunk_with_loc_and_scale_head():
+    actor = make_actor(stochastic=True)
     net = actor.module[0].module  # TensorDictModule(observation -> loc, scale)
     assert _layers(net[0]) == FIG4A + [("Linear", 10, 4)]
     assert type(net[1]).__name__ == "NormalParamExtractor"
 
 
 def test_critic_has_fig4b_layers_with_summed_state_and_action_embeddings():
-    critic = make_critic("ddpg")
+    critic = make_critic()
     net = critic.module
     assert isinstance(net, FusionCritic)
     assert (net.state_embed.in_features, net.state_embed.out_features) == (6, 200)
@@ -56,10 +56,10 @@ def test_critic_has_fig4b_layers_with_summed_state_and_action_embeddings():
     torch.testing.assert_close(out, manual)
 
 
-@pytest.mark.parametrize("algo", ["ddpg", "td3", "sac"])
-def test_actor_outputs_stay_in_unit_box_even_for_huge_inputs(algo):
+@pytest.mark.parametrize("stochastic", [False, True])
+def test_actor_outputs_stay_in_unit_box_even_for_huge_inputs(stochastic):
     torch.manual_seed(0)
-    actor = make_actor(algo)
+    actor = make_actor(stochastic=stochastic)
     obs = torch.randn(512, 6) * 100
     for mode in (ExplorationType.RANDOM, ExplorationType.DETERMINISTIC):
         with set_exploration_type(mode):
@@ -68,9 +68,9 @@ def test_actor_outputs_stay_in_unit_box_even_for_huge_inputs(algo):
         assert a.abs().max() <= 1.0
 
 
-def test_sac_deterministic_action_is_tanh_of_loc_and_random_action_samples():
+def test_stochastic_deterministic_action_is_tanh_of_loc_and_random_action_samples():
     torch.manual_seed(0)
-    actor = make_actor("sac")
+    actor = make_actor(stochastic=True)
     td = TensorDict(observation=torch.randn(64, 6), batch_size=[64])
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         d1 = actor(td.clone())
@@ -84,22 +84,42 @@ def test_sac_deterministic_action_is_tanh_of_loc_and_random_action_samples():
 
 def test_actor_accepts_the_batched_env_action_spec():
     env = buv.make_env(4, seed=0)
-    actor = make_actor("td3", action_spec=env.action_spec)
+    actor = make_actor(action_spec=env.action_spec)
     assert actor.spec["action"].shape == (2,)
 
 
 def test_actor_rejects_an_action_spec_that_is_not_the_unit_box():
     with pytest.raises(ValueError, match=r"\[-1, 1\]"):
-        make_actor("ddpg", action_spec=Bounded(low=-2.0, high=2.0, shape=(2,)))
-
-
-def test_unknown_algorithm_is_rejected_with_the_allowed_names():
-    with pytest.raises(ValueError, match=r"algo.name.*ddpg.*td3.*sac"):
-        make_actor("ppo")
-    with pytest.raises(ValueError, match=r"algo.name"):
-        make_critic("ppo")
+        make_actor(action_spec=Bounded(low=-2.0, high=2.0, shape=(2,)))
 
 
 def test_model_config_rejects_empty_hidden_layers():
     with pytest.raises(ValueError, match=r"^model\.actor_hidden=\[\] is not allowed"):
         ModelConfig(actor_hidden=[]).validate()
+
+
+
+def test_batch_norm_critic_normalises_each_hidden_pre_activation_and_is_off_by_default():
+    assert not any(isinstance(m, nn.BatchNorm1d) for m in make_critic().modules())
+    net = make_critic(batch_norm=True).module
+    assert isinstance(net.fuse_norm, nn.BatchNorm1d) and net.fuse_norm.momentum == 0.01
+    assert _layers(net.head) == [("Linear", 200, 200), ("BatchNorm1d",), ("ReLU6",),
+                                 ("Linear", 200, 10), ("BatchNorm1d",), ("ReLU",),
+                                 ("Linear", 10, 1)]
+
+
+def test_batch_norm_critic_uses_batch_statistics_in_training_and_running_ones_in_eval():
+    torch.manual_seed(0)
+    critic = make_critic(ModelConfig(batch_norm_momentum=1.0), batch_norm=True)
+    s, a = torch.randn(64, 6) * 3 + 1, torch.rand(64, 2) * 2 - 1
+    td = TensorDict(observation=s, action=a, batch_size=[64])
+    critic.train()
+    q_train = critic(td.clone())["state_action_value"]
+    fused = critic.module.state_embed(s) + critic.module.action_embed(a)
+    # momentum 1: the running statistics are exactly the last batch's
+    torch.testing.assert_close(critic.module.fuse_norm.running_mean, fused.mean(0).detach())
+    critic.eval()
+    q_eval = critic(td.clone())["state_action_value"]
+    assert q_train.shape == q_eval.shape == (64, 1)
+    assert not torch.allclose(q_train, q_eval)  # running var is unbiased, batch var is not
+    assert critic(td[:1].clone())["state_action_value"].shape == (1, 1)  # eval needs no batch

@@ -105,7 +105,7 @@ def test_deterministic_mode_passes_the_actor_action_and_marks_nothing_supervised
 
 
 def test_disabled_supervision_still_writes_supervised_false_without_a_pid():
-    actor = make_actor("ddpg")
+    actor = make_actor()
     policy, schedules = make_exploration_policy(
         actor, ExplorationConfig(kind="none"), SupervisionConfig(enabled=False))
     td = policy(TensorDict(observation=torch.randn(8, 6), batch_size=[8]))
@@ -116,11 +116,11 @@ def test_disabled_supervision_still_writes_supervised_false_without_a_pid():
 
 def test_enabled_supervision_without_a_pid_is_an_error():
     with pytest.raises(ValueError, match="PID"):
-        make_exploration_policy(make_actor("ddpg"), ExplorationConfig(), SupervisionConfig())
+        make_exploration_policy(make_actor(), ExplorationConfig(), SupervisionConfig())
 
 
 def test_policy_order_is_actor_noise_pid_mixer_and_pid_actions_are_not_noised():
-    actor = make_actor("ddpg")
+    actor = make_actor()
     policy, _ = make_exploration_policy(actor, ExplorationConfig(c0=0.3, floor=0.3),
                                         SupervisionConfig(pro0=1.0), _stub_pid(), seed=0)
     td = policy(TensorDict(observation=torch.randn(64, 6), batch_size=[64]))
@@ -131,7 +131,7 @@ def test_policy_order_is_actor_noise_pid_mixer_and_pid_actions_are_not_noised():
 def test_schedules_checkpoint_restores_counters_and_random_streams():
     def build():
         torch.manual_seed(0)
-        return make_exploration_policy(make_actor("ddpg"), ExplorationConfig(),
+        return make_exploration_policy(make_actor(), ExplorationConfig(),
                                        SupervisionConfig(pro0=0.5, decay=0.999), _stub_pid(),
                                        seed=3)
 
@@ -160,7 +160,7 @@ def test_full_policy_on_the_env_with_the_real_pid_marks_executed_actions():
     env = buv.make_env(4, seed=0, transforms=[pid.make_primer()])
     torch.manual_seed(0)
     policy, schedules = make_exploration_policy(
-        make_actor("ddpg", action_spec=env.action_spec), ExplorationConfig(),
+        make_actor(action_spec=env.action_spec), ExplorationConfig(),
         SupervisionConfig(pro0=1.0), pid, seed=0)
     td = env.rollout(6, policy, break_when_any_done=False)
     assert td["supervised"].shape == (4, 6, 1) and td["supervised"].all()

@@ -4,9 +4,8 @@ import pytest
 import torch
 from torchrl.objectives import SoftUpdate
 
-from buv.algorithms import AlgoConfig, PeriodicSoftUpdate, TargetUpdateConfig, make_loss
+from buv.algorithms import PeriodicSoftUpdate, TargetUpdateConfig, get_algorithm
 from buv.algorithms.target_update import make_target_updater
-from buv.models import make_actor, make_critic
 
 torch.set_num_threads(1)
 TAU = 0.05
@@ -14,8 +13,10 @@ TAU = 0.05
 
 def _loss(algo: str, seed: int = 0):
     torch.manual_seed(seed)
-    return make_loss(AlgoConfig(name=algo), make_actor(algo), make_critic(algo),
-                     action_spec=make_actor(algo).spec["action"])
+    entry = get_algorithm(algo)
+    actor = entry.make_actor()
+    return entry.make_loss(entry.config(), actor, entry.make_critic(),
+                           action_spec=actor.spec["action"])
 
 
 def _targets(loss) -> dict[str, torch.Tensor]:

@@ -15,6 +15,7 @@ import pytest
 import torch
 import yaml
 
+from buv.algorithms import ALGORITHMS, DEFAULT
 from buv.training.checkpoint import (
     BEST,
     LAST,
@@ -66,10 +67,10 @@ def assert_complete_run_dir(run_dir: Path, frames: int) -> dict:
 
 
 @pytest.mark.parametrize("supervision", ["pid", "none"])
-@pytest.mark.parametrize("algo", ["ddpg", "td3", "sac"])
+@pytest.mark.parametrize("algo", list(ALGORITHMS))
 def test_every_algo_with_and_without_supervision_trains_end_to_end(tmp_path, algo, supervision):
     run_dir = tmp_path / "run"
-    logger = {("ddpg", "pid"): "logger=wandb", ("td3", "none"): "logger=tensorboard"}.get(
+    logger = {(DEFAULT, "pid"): "logger=wandb", ("td3", "none"): "logger=tensorboard"}.get(
         (algo, supervision), "logger=csv")
     ok(run_train(f"algo={algo}", f"supervision={supervision}", logger, *TINY,
                  f"hydra.run.dir={run_dir}"))
@@ -84,7 +85,7 @@ def test_every_algo_with_and_without_supervision_trains_end_to_end(tmp_path, alg
     assert any(r.get("pid/success_rate") for r in rows)  # the PID baseline, for comparison
     if logger == "logger=wandb":  # offline, under the run dir, its id the deterministic run name
         runs = list((run_dir / "wandb").glob("offline-run-*"))
-        assert len(runs) == 1 and runs[0].name.endswith("ddpg-pid-static-s0-" + runs[0].name[-8:])
+        assert len(runs) == 1 and runs[0].name.endswith(f"{DEFAULT}-pid-static-s0-" + runs[0].name[-8:])
     if logger == "logger=tensorboard":  # event files under <run dir>/tensorboard
         assert list((run_dir / "tensorboard").rglob("events.out.tfevents.*"))
 

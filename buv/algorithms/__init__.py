@@ -1,17 +1,26 @@
-"""DDPG, TD3 and SAC over TorchRL's losses, with eq. 19's periodic target updates."""
+"""The learning algorithms: a registry of actor-critic algorithms over TorchRL's losses
+(``registry``: one module per algorithm), the contract each fills (``base``), the gradient step
+they share (``Learner``) and eq. 19's periodic target updates (``target_update``)."""
 
-from buv.algorithms.config import (
-    ALGORITHMS,
+from buv.algorithms.base import (
     LOSS_FUNCTIONS,
-    TARGET_UPDATE_KINDS,
     AlgoConfig,
-    TargetUpdateConfig,
+    Algorithm,
+    EntropyConfig,
+    LossTerms,
+    OptimizerGroup,
 )
 from buv.algorithms.learner import Learner
-from buv.algorithms.losses import LOSSES, LossTerms, make_loss
-from buv.algorithms.target_update import PeriodicSoftUpdate, make_target_updater
+from buv.algorithms.registry import ALGORITHMS, DEFAULT, get_algorithm
+from buv.algorithms.target_update import (
+    TARGET_UPDATE_KINDS,
+    PeriodicSoftUpdate,
+    TargetUpdateConfig,
+    make_target_updater,
+)
 
 __all__ = [
-    "ALGORITHMS", "LOSSES", "LOSS_FUNCTIONS", "TARGET_UPDATE_KINDS", "AlgoConfig", "Learner",
-    "LossTerms", "PeriodicSoftUpdate", "TargetUpdateConfig", "make_loss", "make_target_updater",
+    "ALGORITHMS", "DEFAULT", "LOSS_FUNCTIONS", "TARGET_UPDATE_KINDS", "AlgoConfig", "Algorithm",
+    "EntropyConfig", "Learner", "LossTerms", "OptimizerGroup", "PeriodicSoftUpdate",
+    "TargetUpdateConfig", "get_algorithm", "make_target_updater",
 ]

@@ -5,21 +5,44 @@
 
 The paper motivates FQ < FA by wanting the critic's evaluation to be fresher than the policy it
 judges. ``t_A`` and ``t_Q`` count the updates of each trained network (one counter per network):
-for DDPG and SAC both advance on every learner update; for TD3 ``t_A`` advances only on the
-delayed actor updates, so its target actor moves every ``FA * policy_delay`` learner updates.
+both advance on every learner update, except that with a policy delay ``t_A`` advances only on the
+delayed actor updates, so the target actor moves every ``FA * policy_delay`` learner updates.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
 from torchrl.objectives import LossModule, SoftUpdate
 
-from buv.algorithms.config import TargetUpdateConfig
-from buv.validation import integer, number
+from buv.algorithms.base import ACTOR, CRITIC
+from buv.validation import choice, integer, join, number
 
-ACTOR, CRITIC = "actor", "critic"
+TARGET_UPDATE_KINDS = ("periodic", "soft")  # eq. 19 with FA/FQ, or TorchRL's SoftUpdate
+
+
+@dataclass
+class TargetUpdateConfig:
+    """How the target networks follow the trained ones (Hydra: ``target_update.*``).
+
+    ``periodic`` is eq. 19: the target actor is soft-updated every FA updates and the target
+    critic(s) every FQ updates (the paper: "generally FQ < FA", so the critic's evaluation is
+    fresher than the policy it judges). ``soft`` is TorchRL's ``SoftUpdate``, every update
+    (Table I's methods without "target network asynchronous update").
+    """
+
+    kind: str = "periodic"  # one of TARGET_UPDATE_KINDS
+    tau: float = 0.005  # tau, eq. 19: theta' <- tau theta + (1 - tau) theta'
+    fa: int = 2  # FA, eq. 19: target-actor period [actor updates]
+    fq: int = 1  # FQ, eq. 19: target-critic period [critic updates]
+
+    def validate(self, prefix: str = "target_update") -> None:
+        choice(join(prefix, "kind"), self.kind, TARGET_UPDATE_KINDS)
+        number(join(prefix, "tau"), self.tau, 0, 1, lo_open=True, unit="(eq. 19)")
+        for name in ("fa", "fq"):
+            integer(join(prefix, name), getattr(self, name), 1)
 
 
 def _group(source_name: str) -> str:
@@ -36,8 +59,8 @@ class PeriodicSoftUpdate(SoftUpdate):
     returned by ``state_dict()`` so that a resumed run keeps its phase.
 
     Args:
-        loss_module: a TorchRL loss with ``target_*_params`` (DDPG: actor + value; TD3: actor +
-            qvalue; SAC: qvalue only, the actor rule is then a no-op).
+        loss_module: a TorchRL loss with ``target_*_params`` (of the actor and the critic(s), or
+            of the critics only: the actor rule is then a no-op).
         tau: eq. 19's tau in (0, 1].
         actor_period: FA >= 1. critic_period: FQ >= 1.
     """
@@ -96,4 +119,5 @@ def make_target_updater(cfg: TargetUpdateConfig, loss_module: LossModule
                               critic_period=cfg.fq)
 
 
-__all__ = ["ACTOR", "CRITIC", "PeriodicSoftUpdate", "make_target_updater"]
+__all__ = ["TARGET_UPDATE_KINDS", "PeriodicSoftUpdate", "TargetUpdateConfig",
+           "make_target_updater"]

@@ -1,9 +1,11 @@
 """``make_actor`` / ``make_critic``: the Fig. 4 networks wrapped as TorchRL modules.
 
 Every algorithm sees the same keys: the actor reads ``observation`` and writes ``action`` in
-[-1, 1]; the critic reads ``observation`` and ``action`` and writes ``state_action_value``. TD3 and
-SAC need two critics: we build one and let the TorchRL loss replicate it (``num_qvalue_nets=2``),
-which gives two independently initialised parameter sets behind one vmapped module.
+[-1, 1]; the critic reads ``observation`` and ``action`` and writes ``state_action_value``. The
+networks know no algorithm: the caller chooses a deterministic or a stochastic actor and a plain or
+batch-normalised critic (an algorithm's registry entry says which it needs). An ensemble of
+critics is one critic replicated by the TorchRL loss (``num_qvalue_nets``), which gives
+independently initialised parameter sets behind one vmapped module.
 """
 
 from __future__ import annotations
@@ -17,11 +19,8 @@ from torchrl.data import Bounded, Composite, TensorSpec
 from torchrl.envs.utils import ExplorationType
 from torchrl.modules import Actor, ProbabilisticActor, TanhNormal, ValueOperator
 
-from buv.algorithms.config import ALGORITHMS
 from buv.models.networks import FusionCritic, actor_trunk, deterministic_actor_net
-from buv.validation import check, integer, join, positive
-
-STOCHASTIC_ALGORITHMS = ("sac",)  # algorithms whose actor is a TanhNormal ProbabilisticActor
+from buv.validation import check, integer, join, number, positive
 
 
 @dataclass
@@ -33,8 +32,9 @@ class ModelConfig:
     actor_hidden: list[int] = field(default_factory=lambda: [200, 200, 10])  # Fig. 4a hidden 1-3
     critic_embed: int = 200  # Fig. 4b hidden layers 0 (s) and 1 (a), summed, ReLU6
     critic_hidden: list[int] = field(default_factory=lambda: [200, 10])  # Fig. 4b hidden 2-3
-    sac_scale_mapping: str = "biased_softplus_1.0"  # SAC only (ours): std = softplus(x + b) + lb
-    sac_scale_lb: float = 1e-4  # SAC only (ours): lower bound on the pre-tanh std
+    scale_mapping: str = "biased_softplus_1.0"  # stochastic actor (ours): std = softplus(x + b) + lb
+    scale_lb: float = 1e-4  # stochastic actor (ours): lower bound on the pre-tanh std
+    batch_norm_momentum: float = 0.01  # batch-normalised critic: running-statistics momentum
 
     def validate(self, prefix: str = "model") -> None:
         for name in ("obs_dim", "action_dim", "critic_embed"):
@@ -44,20 +44,15 @@ class ModelConfig:
             check(join(prefix, name), v, bool(v) and all(
                 isinstance(w, int) and not isinstance(w, bool) and w >= 1 for w in v),
                   "a non-empty list of integers >= 1")
-        positive(join(prefix, "sac_scale_lb"), self.sac_scale_lb)
-
-
-def _check_algo(algo: str) -> str:
-    if algo not in ALGORITHMS:
-        raise ValueError(f"algo.name={algo!r} is not allowed: choose one of {ALGORITHMS}")
-    return algo
+        positive(join(prefix, "scale_lb"), self.scale_lb)
+        number(join(prefix, "batch_norm_momentum"), self.batch_norm_momentum, 0, 1, lo_open=True)
 
 
 def unbatched_action_spec(action_spec: TensorSpec, action_dim: int | None = None) -> Bounded:
     """The action spec of one vehicle, ``Bounded([-1, 1], shape=[action_dim])``.
 
     Accepts the env's batched ``action_spec`` ([N, 2]) or its ``full_action_spec`` (a
-    ``Composite`` with an ``action`` entry): the losses (TD3's target-policy clamp, SAC's target
+    ``Composite`` with an ``action`` entry): the losses (a target-policy clamp, a target
     entropy) need the per-vehicle bounds, not the batched ones. The algorithms assume the paper's
     normalised action space, so other bounds are an error rather than silently rescaled.
     """
@@ -75,24 +70,25 @@ def unbatched_action_spec(action_spec: TensorSpec, action_dim: int | None = None
                    dtype=action_spec.dtype)
 
 
-def make_actor(algo: str, cfg: ModelConfig | None = None, action_spec: TensorSpec | None = None,
-               device: torch.device | str = "cpu") -> TensorDictModule:
+def make_actor(cfg: ModelConfig | None = None, action_spec: TensorSpec | None = None,
+               device: torch.device | str = "cpu", *, stochastic: bool = False
+               ) -> TensorDictModule:
     """The policy of Fig. 4a: ``observation`` -> ``action`` in [-1, 1].
 
-    DDPG/TD3: a deterministic ``Actor`` (trunk + tanh). SAC: a ``ProbabilisticActor`` on the same
-    trunk whose last layer emits ``loc`` and ``scale`` (``NormalParamExtractor``) of a
-    ``TanhNormal``; it samples under ``ExplorationType.RANDOM`` (and outside any exploration
-    context, as TorchRL's collectors expect) and returns ``tanh(loc)`` under ``DETERMINISTIC``.
+    ``stochastic=False``: a deterministic ``Actor`` (trunk + tanh). ``stochastic=True``: a
+    ``ProbabilisticActor`` on the same trunk whose last layer emits ``loc`` and ``scale``
+    (``NormalParamExtractor``) of a ``TanhNormal``; it samples under ``ExplorationType.RANDOM``
+    (and outside any exploration context, as TorchRL's collectors expect) and returns
+    ``tanh(loc)`` under ``DETERMINISTIC``.
     """
-    algo = _check_algo(algo)
     cfg = ModelConfig() if cfg is None else cfg
     spec = (Bounded(low=-1.0, high=1.0, shape=(cfg.action_dim,)) if action_spec is None
             else unbatched_action_spec(action_spec, cfg.action_dim))
     spec = spec.to(device)
-    if algo in STOCHASTIC_ALGORITHMS:
+    if stochastic:
         net = nn.Sequential(
             actor_trunk(cfg.obs_dim, cfg.actor_hidden, 2 * cfg.action_dim),
-            NormalParamExtractor(scale_mapping=cfg.sac_scale_mapping, scale_lb=cfg.sac_scale_lb),
+            NormalParamExtractor(scale_mapping=cfg.scale_mapping, scale_lb=cfg.scale_lb),
         ).to(device)
         params = TensorDictModule(net, in_keys=["observation"], out_keys=["loc", "scale"])
         return ProbabilisticActor(
@@ -104,18 +100,18 @@ def make_actor(algo: str, cfg: ModelConfig | None = None, action_spec: TensorSpe
     return Actor(net, in_keys=["observation"], out_keys=["action"], spec=spec)
 
 
-def make_critic(algo: str, cfg: ModelConfig | None = None,
-                device: torch.device | str = "cpu") -> ValueOperator:
+def make_critic(cfg: ModelConfig | None = None, device: torch.device | str = "cpu", *,
+                batch_norm: bool = False) -> ValueOperator:
     """Q(s, a) of Fig. 4b: (``observation``, ``action``) -> ``state_action_value`` [1].
 
-    The same single critic for every algorithm; TD3/SAC's second Q-network is made by the loss
-    (``num_qvalue_nets=2``, see ``buv.algorithms.losses``)."""
-    _check_algo(algo)
+    One critic; an ensemble is made by the loss (``num_qvalue_nets``). ``batch_norm=True``
+    normalises each hidden layer's pre-activation over the batch (``FusionCritic``), for
+    algorithms without target networks that rely on it."""
     cfg = ModelConfig() if cfg is None else cfg
-    net = FusionCritic(cfg.obs_dim, cfg.action_dim, cfg.critic_embed, cfg.critic_hidden)
+    net = FusionCritic(cfg.obs_dim, cfg.action_dim, cfg.critic_embed, cfg.critic_hidden,
+                       batch_norm_momentum=cfg.batch_norm_momentum if batch_norm else None)
     return ValueOperator(net.to(device), in_keys=["observation", "action"],
                          out_keys=["state_action_value"])
 
 
-__all__ = ["ModelConfig", "STOCHASTIC_ALGORITHMS", "make_actor", "make_critic",
-           "unbatched_action_spec"]
+__all__ = ["ModelConfig", "make_actor", "make_critic", "unbatched_action_spec"]

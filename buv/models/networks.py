@@ -6,6 +6,10 @@ through their own linear layer (hidden layers 0 and 1, 200 units), are summed an
 ReLU6, then ``200 ReLU6 -> 10 ReLU -> 1`` linear. The 10-unit bottleneck and ReLU6 are the paper's
 choice; we keep them exactly so that the architecture is not one of the differences between our
 results and theirs. Initialisation is PyTorch's default (the paper does not give one).
+
+Ours, an option: the critic with ``BatchNorm1d`` on each hidden layer's pre-activation (the fused
+embedding and each hidden layer of the head), for algorithms that replace target networks by batch
+statistics. Off, the critic is exactly Fig. 4b.
 """
 
 from __future__ import annotations
@@ -17,14 +21,18 @@ from torch import nn
 
 
 def mlp(in_dim: int, hidden: Sequence[int], activations: Sequence[type[nn.Module]],
-        out_dim: int | None = None) -> nn.Sequential:
-    """``Linear -> activation`` for each hidden width, then an optional linear output layer."""
+        out_dim: int | None = None, batch_norm_momentum: float | None = None) -> nn.Sequential:
+    """``Linear -> activation`` for each hidden width (``Linear -> BatchNorm1d -> activation``
+    with a ``batch_norm_momentum``), then an optional linear output layer."""
     if len(hidden) != len(activations):
         raise ValueError(f"{len(hidden)} hidden widths but {len(activations)} activations")
     layers: list[nn.Module] = []
     d = in_dim
     for width, act in zip(hidden, activations, strict=True):
-        layers += [nn.Linear(d, width), act()]
+        layers.append(nn.Linear(d, width))
+        if batch_norm_momentum is not None:
+            layers.append(nn.BatchNorm1d(width, momentum=batch_norm_momentum))
+        layers.append(act())
         d = width
     if out_dim is not None:
         layers.append(nn.Linear(d, out_dim))
@@ -43,26 +51,37 @@ class FusionCritic(nn.Module):
     Summing (rather than concatenating) the two 200-unit embeddings is how the paper injects the
     action; it is equivalent to one linear layer on ``[s, a]`` with a shared bias split in two, so
     it costs nothing and keeps the layer count of the figure.
+
+    ``batch_norm_momentum`` (None = off, Fig. 4b exactly) adds ``BatchNorm1d`` before each hidden
+    activation. Batch statistics need a batch: the input is flattened to [-1, features].
     """
 
     def __init__(self, obs_dim: int, action_dim: int, embed_dim: int,
-                 hidden: Sequence[int]):
+                 hidden: Sequence[int], batch_norm_momentum: float | None = None):
         super().__init__()
         self.state_embed = nn.Linear(obs_dim, embed_dim)  # hidden layer 0 (s -> 200)
         self.action_embed = nn.Linear(action_dim, embed_dim)  # hidden layer 1 (a -> 200)
+        self.fuse_norm = (nn.Identity() if batch_norm_momentum is None
+                          else nn.BatchNorm1d(embed_dim, momentum=batch_norm_momentum))
         self.fuse_act = nn.ReLU6()  # activation of the sum
         # hidden layers 2 (200 ReLU6) and 3 (10 ReLU), then the linear output (1)
-        self.head = mlp(embed_dim, hidden, trunk_activations(len(hidden)), out_dim=1)
+        self.head = mlp(embed_dim, hidden, trunk_activations(len(hidden)), out_dim=1,
+                        batch_norm_momentum=batch_norm_momentum)
 
     def forward(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
-        return self.head(self.fuse_act(self.state_embed(observation) + self.action_embed(action)))
+        fused = self.state_embed(observation) + self.action_embed(action)
+        if isinstance(self.fuse_norm, nn.Identity):
+            return self.head(self.fuse_act(fused))
+        lead = fused.shape[:-1]
+        out = self.head(self.fuse_act(self.fuse_norm(fused.reshape(-1, fused.shape[-1]))))
+        return out.reshape(*lead, 1)
 
 
 def actor_trunk(obs_dim: int, hidden: Sequence[int], out_dim: int) -> nn.Sequential:
     """Fig. 4a without the output squashing: ``6 -> 200 ReLU6 -> 200 ReLU6 -> 10 ReLU -> out``.
 
-    DDPG/TD3 append ``Tanh`` (out = 2); SAC uses the same trunk with out = 4 (loc and scale of a
-    TanhNormal, the tanh then lives in the distribution)."""
+    The deterministic actor appends ``Tanh`` (out = 2); the stochastic one uses the same trunk
+    with out = 4 (loc and scale of a TanhNormal, the tanh then lives in the distribution)."""
     return mlp(obs_dim, hidden, trunk_activations(len(hidden)), out_dim=out_dim)
 
 

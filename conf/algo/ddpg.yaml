@@ -1,2 +1,4 @@
-# The paper's algorithm (Algorithm 1). Hyper-parameters: buv.algorithms.AlgoConfig.
-name: ddpg
+# The paper's algorithm (Algorithm 1). Schema and per-key docs: buv.algorithms.registry.ddpg.
+defaults:
+  - ddpg_schema
+  - _self_

@@ -1,3 +1,5 @@
 # Fig. 7 baseline: TanhNormal actor, twin critics, tuned entropy temperature.
-name: sac
-num_qvalue_nets: 2
+# Schema and per-key docs: buv.algorithms.registry.sac.
+defaults:
+  - sac_schema
+  - _self_

@@ -1,4 +1,5 @@
 # Fig. 7 baseline: twin critics, delayed actor, target-policy smoothing.
-name: td3
-num_qvalue_nets: 2
-policy_delay: 2
+# Schema and per-key docs: buv.algorithms.registry.td3.
+defaults:
+  - td3_schema
+  - _self_

@@ -1,0 +1,192 @@
+"""The contract every algorithm of the registry fills: its config, its loss, its optimizers.
+
+An algorithm is one module of ``buv.algorithms.registry`` that defines ``ALGORITHM``, an
+``Algorithm`` entry (BenchMARL's pattern: a config dataclass plus what the trainer needs to know),
+and one YAML in ``conf/algo/``. The ``Learner`` and the model factory read the entry and never
+branch on an algorithm's name:
+
+- ``config``: the algorithm's config dataclass, a subclass of ``AlgoConfig`` (the shared fields);
+  Hydra's ``algo`` group types each option with it.
+- ``build_loss(cfg, actor, critic, action_spec)``: the TorchRL loss module over the Fig. 4 nets.
+- ``compute_terms(loss, batch, update_actor)``: the step's ``LossTerms`` -- the scalar losses
+  keyed by *term name* (``"critic"``, ``"actor"``, ``"alpha"``, ...) and ``|delta|`` per sample
+  (eq. 16's priorities).
+- ``optimizer_groups(cfg, loss)``: one ``OptimizerGroup`` (parameters, learning rate) per term
+  name, as in BenchMARL's optimizer loop; the ``Learner`` sums the terms computed this step, runs
+  one ``backward()`` and steps the optimizers of those terms.
+- capability flags: ``stochastic`` (a TanhNormal actor rather than a deterministic one),
+  ``critic_batch_norm`` (batch-normalised critics), ``target_networks`` (whether the loss keeps
+  target networks for eq. 19 to update) and ``policy_delay(cfg)`` (actor updates every k-th
+  learner update).
+
+The term names ``"critic"`` and ``"actor"`` are common to every entry: the loop logs
+``loss_critic`` / ``loss_actor`` for all of them, and our auxiliary imitation term joins the
+actor's.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModule
+from torchrl.data import TensorSpec
+from torchrl.objectives import LossModule, ValueEstimators
+
+from buv.validation import check, choice, integer, join, number, positive
+
+LOSS_FUNCTIONS = ("l2", "smooth_l1", "l1")  # critic regression losses on the TD error
+ACTOR, CRITIC = "actor", "critic"  # the term names every algorithm has
+
+
+@dataclass
+class AlgoConfig:
+    """What every actor-critic algorithm has (Hydra: ``algo.*``); each algorithm's config adds its
+    own knobs. The defaults are the fast configuration seen to learn on this plant, not the paper's
+    preset (gamma 0.9, batch 32), which ``conf/experiment/paper.yaml`` carries."""
+
+    name: str = ""  # the registry entry; each algorithm's config sets it (select with algo=<name>)
+    gamma: float = 0.95  # gamma, eqs. 8 and 14: discount per control step (paper: 0.9)
+    actor_lr: float = 1e-3  # alpha_theta, Algorithm 1: Adam learning rate of the actor
+    critic_lr: float = 1e-3  # alpha_W, Algorithm 1 / eq. 15: Adam learning rate of the critic(s)
+    batch_size: int = 128  # T, Algorithm 1: transitions per gradient step (paper: 32)
+    loss_function: str = "l2"  # critic loss on delta_t (eq. 14); l2 is eq. 15's squared error
+    max_grad_norm: float | None = None  # ours: clip each net's gradient 2-norm; None = no clipping
+
+    def validate(self, prefix: str = "algo") -> None:
+        number(join(prefix, "gamma"), self.gamma, 0, 1, lo_open=True, unit="(eq. 8)")
+        for name in ("actor_lr", "critic_lr"):
+            positive(join(prefix, name), getattr(self, name))
+        integer(join(prefix, "batch_size"), self.batch_size, 1)
+        choice(join(prefix, "loss_function"), self.loss_function, LOSS_FUNCTIONS)
+        positive(join(prefix, "max_grad_norm"), self.max_grad_norm, none=True)
+
+
+@dataclass
+class EntropyConfig(AlgoConfig):
+    """The shared knobs of the maximum-entropy algorithms (a tuned temperature alpha)."""
+
+    num_qvalue_nets: int = 2  # critics in the ensemble (min over them in the target)
+    alpha_init: float = 1.0  # initial entropy temperature alpha
+    alpha_lr: float = 1e-3  # Adam learning rate of log(alpha)
+    fixed_alpha: bool = False  # keep alpha at alpha_init instead of tuning it
+    target_entropy: float | None = None  # entropy target [nats]; None = -|a| = -2
+
+    def validate(self, prefix: str = "algo") -> None:
+        super().validate(prefix)
+        for name in ("alpha_lr", "alpha_init"):
+            positive(join(prefix, name), getattr(self, name))
+        integer(join(prefix, "num_qvalue_nets"), self.num_qvalue_nets, 1)
+        number(join(prefix, "target_entropy"), self.target_entropy, none=True)
+
+    @property
+    def target_entropy_arg(self) -> float | str:
+        """TorchRL's ``target_entropy`` argument: ``"auto"`` (-|a|) when unset."""
+        return "auto" if self.target_entropy is None else float(self.target_entropy)
+
+
+@dataclass
+class LossTerms:
+    """One gradient step's losses, as the ``Learner`` consumes them."""
+
+    losses: dict[str, torch.Tensor]  # term name -> scalar loss, the terms computed this step
+    td_error: torch.Tensor  # [B], detached, >= 0: |delta_t| of eq. 16 (max over the critics)
+    q_mean: torch.Tensor | None = None  # scalar, detached: mean predicted Q(s, a), if known
+    extra: dict[str, torch.Tensor] | None = None  # detached scalar metrics specific to the algo
+
+
+@dataclass(frozen=True)
+class OptimizerGroup:
+    """The parameters one loss term trains and their Adam learning rate."""
+
+    params: list[torch.Tensor]
+    lr: float
+    clip: bool = True  # subject to ``algo.max_grad_norm`` (a network's weights, not a temperature)
+
+
+def params_of(loss: LossModule, attr: str) -> list[torch.Tensor]:
+    """The trainable tensors of a TorchRL loss's functional parameter set (``actor_network_params``,
+    ``qvalue_network_params``, ...): buffers such as batch-norm statistics are left out."""
+    return [p for p in getattr(loss, attr).values(True, True) if p.requires_grad]
+
+
+def _one(cfg: AlgoConfig) -> int:
+    return 1
+
+
+@dataclass(frozen=True)
+class Algorithm:
+    """A registry entry: everything the trainer needs to know about one algorithm."""
+
+    name: str
+    config: type[AlgoConfig]
+    build_loss: Callable[[AlgoConfig, TensorDictModule, TensorDictModule, TensorSpec | None],
+                         LossModule]
+    compute_terms: Callable[[LossModule, TensorDictBase, bool], LossTerms]
+    optimizer_groups: Callable[[AlgoConfig, LossModule], Mapping[str, OptimizerGroup]]
+    stochastic: bool = False  # the actor is a TanhNormal ProbabilisticActor
+    critic_batch_norm: bool = False  # the critics are batch-normalised (buv.models' option)
+    target_networks: bool = True  # the loss keeps target networks (updated by eq. 19)
+    policy_delay: Callable[[AlgoConfig], int] = _one  # actor updated every k-th learner update
+
+    def make_loss(self, cfg: AlgoConfig, actor: TensorDictModule, critic: TensorDictModule,
+                  action_spec: TensorSpec | None = None) -> LossModule:
+        """The TorchRL loss over ``actor`` / ``critic`` with a TD(0) value estimator at
+        ``cfg.gamma`` (eq. 14: ``delta = r + gamma Q'(s', a') - Q(s, a)``). ``cfg`` is trusted:
+        it was validated where it was built (``buv.config.load_config``, or ``check``)."""
+        loss = self.build_loss(cfg, actor, critic, action_spec)
+        loss.make_value_estimator(ValueEstimators.TD0, gamma=cfg.gamma)
+        return loss
+
+    def check(self, cfg: AlgoConfig, prefix: str = "algo") -> None:
+        """``cfg`` is this algorithm's config (its dataclass, its name) and valid."""
+        key = join(prefix, "name")
+        check(key, cfg.name, isinstance(cfg, self.config) and cfg.name == self.name,
+              f"the algorithm whose config this is, a {type(cfg).__name__} (choose the algorithm "
+              f"with algo={self.name}, which brings its {self.config.__name__})")
+        cfg.validate(prefix)
+
+    # --- the networks this algorithm needs, from buv.models' generic options ----------------
+    def make_actor(self, model_cfg=None, action_spec: TensorSpec | None = None,
+                   device: torch.device | str = "cpu") -> TensorDictModule:
+        from buv.models import make_actor
+
+        return make_actor(model_cfg, action_spec, device, stochastic=self.stochastic)
+
+    def make_critic(self, model_cfg=None, device: torch.device | str = "cpu") -> TensorDictModule:
+        from buv.models import make_critic
+
+        return make_critic(model_cfg, device, batch_norm=self.critic_batch_norm)
+
+
+def loss_action_spec(action_spec: TensorSpec | None):
+    """The per-vehicle action spec the TorchRL losses want (see ``unbatched_action_spec``)."""
+    from buv.models import unbatched_action_spec
+
+    return None if action_spec is None else unbatched_action_spec(action_spec)
+
+
+def entropy_terms(loss: LossModule, batch: TensorDictBase) -> LossTerms:
+    """The terms of a maximum-entropy loss whose ``forward`` returns ``loss_qvalue``, ``loss_actor``,
+    ``loss_alpha``, ``alpha``, ``entropy`` and writes ``|delta|`` to ``batch["td_error"]``."""
+    out = loss(batch)
+    return LossTerms(losses={CRITIC: out["loss_qvalue"], ACTOR: out["loss_actor"],
+                             "alpha": out["loss_alpha"]},
+                     td_error=batch.get("td_error").detach(),
+                     extra={"alpha": out["alpha"].detach(), "entropy": out["entropy"].detach()})
+
+
+def entropy_groups(cfg: EntropyConfig, loss: LossModule) -> dict[str, OptimizerGroup]:
+    """Actor, critics and (unless ``fixed_alpha``) the temperature log(alpha)."""
+    groups = {ACTOR: OptimizerGroup(params_of(loss, "actor_network_params"), cfg.actor_lr),
+              CRITIC: OptimizerGroup(params_of(loss, "qvalue_network_params"), cfg.critic_lr)}
+    if not cfg.fixed_alpha:
+        groups["alpha"] = OptimizerGroup([loss.log_alpha], cfg.alpha_lr, clip=False)
+    return groups
+
+
+__all__ = ["ACTOR", "CRITIC", "LOSS_FUNCTIONS", "AlgoConfig", "Algorithm", "EntropyConfig",
+           "LossTerms", "OptimizerGroup", "entropy_groups", "entropy_terms", "loss_action_spec",
+           "params_of"]

@@ -1,0 +1,44 @@
+"""CrossQ (Bhatt et al., "CrossQ: Batch Normalization in Deep Reinforcement Learning for Greater
+Sample Efficiency and Simplicity"): SAC without target networks, whose critics are
+batch-normalised and evaluate the current and the next state-action batches in one joint forward
+pass (so both share the batch statistics), over TorchRL's ``CrossQLoss``.
+
+No target networks: ``target_update`` has nothing to move and is skipped. The batch-normalised
+critic is ``buv.models``' generic ``batch_norm`` option of ``make_critic``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from torchrl.objectives import CrossQLoss
+
+from buv.algorithms.base import (
+    Algorithm,
+    EntropyConfig,
+    entropy_groups,
+    entropy_terms,
+    loss_action_spec,
+)
+
+
+@dataclass
+class CrossQConfig(EntropyConfig):
+    """CrossQ (Hydra: ``algo=crossq``): the shared maximum-entropy knobs only."""
+
+    name: str = "crossq"
+
+
+def build_loss(cfg: CrossQConfig, actor, critic, action_spec) -> CrossQLoss:
+    return CrossQLoss(actor, critic, num_qvalue_nets=cfg.num_qvalue_nets,
+                      loss_function=cfg.loss_function, alpha_init=cfg.alpha_init,
+                      fixed_alpha=cfg.fixed_alpha, target_entropy=cfg.target_entropy_arg,
+                      action_spec=loss_action_spec(action_spec))
+
+
+def compute_terms(loss: CrossQLoss, batch, update_actor: bool):
+    return entropy_terms(loss, batch)
+
+
+ALGORITHM = Algorithm("crossq", CrossQConfig, build_loss, compute_terms, entropy_groups,
+                      stochastic=True, critic_batch_norm=True, target_networks=False)

@@ -1,0 +1,76 @@
+"""TD3 (Fujimoto et al.), a baseline of Fig. 7: twin critics, a delayed actor and target-policy
+smoothing, over TorchRL's ``TD3Loss``.
+
+The actor loss, the actor's step and its target update happen on every ``policy_delay``-th
+learner update only (computing and discarding the actor loss would waste a third of the step).
+``TD3Loss.value_loss`` writes no ``td_error``: the adapter takes ``|delta|`` (max over the twin
+critics) from its metadata.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from torchrl.objectives import TD3Loss
+
+from buv.algorithms.base import (
+    ACTOR,
+    CRITIC,
+    AlgoConfig,
+    Algorithm,
+    LossTerms,
+    OptimizerGroup,
+    loss_action_spec,
+    params_of,
+)
+from buv.validation import integer, join, number
+
+
+@dataclass
+class TD3Config(AlgoConfig):
+    """TD3 (Hydra: ``algo=td3``)."""
+
+    name: str = "td3"
+    num_qvalue_nets: int = 2  # twin critics: the min over them in the target
+    policy_delay: int = 2  # actor (and its target) updated every policy_delay learner updates
+    policy_noise: float = 0.2  # std of the target-policy smoothing noise [action units]
+    noise_clip: float = 0.5  # clip of that noise [action units]
+
+    def validate(self, prefix: str = "algo") -> None:
+        super().validate(prefix)
+        for name in ("num_qvalue_nets", "policy_delay"):
+            integer(join(prefix, name), getattr(self, name), 1)
+        for name in ("policy_noise", "noise_clip"):
+            number(join(prefix, name), getattr(self, name), lo=0, unit="[action units]")
+
+
+def build_loss(cfg: TD3Config, actor, critic, action_spec) -> TD3Loss:
+    if action_spec is None:
+        raise ValueError("TD3 needs the action spec (target-policy smoothing is clamped to it)")
+    return TD3Loss(actor, critic, action_spec=loss_action_spec(action_spec),
+                   num_qvalue_nets=cfg.num_qvalue_nets, policy_noise=cfg.policy_noise,
+                   noise_clip=cfg.noise_clip, loss_function=cfg.loss_function,
+                   delay_actor=True, delay_qvalue=True)
+
+
+def compute_terms(loss: TD3Loss, batch, update_actor: bool) -> LossTerms:
+    critic, meta = loss.value_loss(batch)
+    losses = {CRITIC: critic}
+    if update_actor:
+        losses[ACTOR] = loss.actor_loss(batch)[0]
+    pred = meta["pred_value"]  # [num_qvalue_nets, B]
+    td = (pred - meta["target_value"]).abs().amax(0)
+    return LossTerms(losses=losses, q_mean=pred.mean().detach(), td_error=td.detach())
+
+
+def optimizer_groups(cfg: TD3Config, loss: TD3Loss) -> dict[str, OptimizerGroup]:
+    return {ACTOR: OptimizerGroup(params_of(loss, "actor_network_params"), cfg.actor_lr),
+            CRITIC: OptimizerGroup(params_of(loss, "qvalue_network_params"), cfg.critic_lr)}
+
+
+def policy_delay(cfg: TD3Config) -> int:
+    return cfg.policy_delay
+
+
+ALGORITHM = Algorithm("td3", TD3Config, build_loss, compute_terms, optimizer_groups,
+                      policy_delay=policy_delay)
