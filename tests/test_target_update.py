@@ -4,7 +4,7 @@ import pytest
 import torch
 from torchrl.objectives import SoftUpdate
 
-from buv.algorithms import PeriodicSoftUpdate, TargetUpdateConfig, get_algorithm
+from buv.algorithms import ALGORITHMS, PeriodicSoftUpdate, TargetUpdateConfig, get_algorithm
 from buv.algorithms.target_update import make_target_updater
 
 torch.set_num_threads(1)
@@ -140,3 +140,17 @@ def test_kind_soft_builds_torchrl_soft_update_and_periodic_builds_eq19():
 def test_zero_period_is_rejected():
     with pytest.raises(ValueError, match="actor_period"):
         PeriodicSoftUpdate(_loss("ddpg"), tau=TAU, actor_period=0)
+
+
+@pytest.mark.parametrize("algo", [n for n, a in ALGORITHMS.items() if a.target_networks])
+def test_every_algorithm_with_targets_gets_eq19_critic_targets(algo):
+    loss = _loss(algo)
+    upd = PeriodicSoftUpdate(loss, tau=TAU, actor_period=2, critic_period=1)
+    assert "critic" in upd.groups
+    has_target_actor = any(k == "target_actor_network_params" for k, _ in loss.named_children())
+    assert ("actor" in upd.groups) == has_target_actor
+    _perturb(loss, 0)
+    before = _targets(loss)
+    upd.step()
+    after = _targets(loss)
+    assert any(not torch.equal(before[k], after[k]) for k in before if "actor" not in k)

@@ -1,6 +1,6 @@
 # @package _global_
 # Fig. 7 arm: SAC explores through its own stochastic (TanhNormal) policy, so no eq. 20 noise on
-# top (docs/DESIGN-training.md: exploration.kind=none is the natural preset for SAC).
+# top (standard SAC adds none: exploration.kind=none is its natural preset).
 defaults:
   - override /algo: sac
   - override /exploration: none
