@@ -219,15 +219,16 @@ def register_configs() -> None:
     """Store the schema behind ``conf/config.yaml`` (whose defaults list starts with
     ``train_schema``): every group file then merges into a typed node, so that a typo'd key or a
     wrong type fails while Hydra composes, naming the key. Each registered algorithm's config is
-    stored as ``algo/<name>_schema``, which its ``conf/algo/<name>.yaml`` extends (its defaults
+    stored as ``schema/algo/<name>``, which its ``conf/algo/<name>.yaml`` extends (its defaults
     list), so each ``algo`` option is typed by its own dataclass; the primary schema types
-    ``algo`` by their common base, which every one of them extends."""
+    ``algo`` by their common base, which every one of them extends. (Outside the ``algo`` group,
+    so that ``algo=`` offers only the YAML options.)"""
     cs = ConfigStore.instance()
     node = OmegaConf.structured(TrainConfig)
     node.algo = OmegaConf.structured(AlgoConfig)
     cs.store(name="train_schema", node=node)
     for algo in ALGORITHMS.values():
-        cs.store(group="algo", name=f"{algo.name}_schema", node=algo.config)
+        cs.store(group="schema/algo", name=algo.name, node=algo.config)
 
 
 register_configs()

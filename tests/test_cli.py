@@ -14,6 +14,8 @@ from pathlib import Path
 
 import pytest
 
+from buv.algorithms import ALGORITHMS
+
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPTS = {"buv-train": "buv.cli:train", "buv-eval": "buv.cli:evaluate",
            "buv-report": "buv.cli:report", "buv-export": "buv.cli:export"}
@@ -69,7 +71,7 @@ def test_bash_tab_completion_of_an_installed_buv_train_offers_groups_and_keys(bi
                 'COMP_POINT=${#COMP_LINE}; COMP_WORDS=(buv-train "$WORD"); COMP_CWORD=1; '
                 'hydra_bash_completion; echo "${COMPREPLY[@]}"')
     out = run_script(bin_dir, "bash", "-c", complete, WORD="algo=").stdout.split()
-    assert out == ["algo=ddpg", "algo=sac", "algo=td3"]
+    assert out == [f"algo={name}" for name in sorted(ALGORITHMS)]  # the YAMLs, not the schemas
     out = run_script(bin_dir, "bash", "-c", complete, WORD="algo.actor").stdout.split()
     assert out == ["algo.actor_lr="]
     out = run_script(bin_dir, "bash", "-c", complete, WORD="hydra/launcher=s").stdout.split()

@@ -1,5 +1,4 @@
 # CrossQ: SAC without target networks, batch-normalised critics (target_update is unused).
-# Schema and per-key docs: buv.algorithms.registry.crossq.
 defaults:
-  - crossq_schema
+  - /schema/algo/crossq@_here_  # its dataclass, buv.algorithms.registry.crossq
   - _self_

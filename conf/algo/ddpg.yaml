@@ -1,4 +1,4 @@
-# The paper's algorithm (Algorithm 1). Schema and per-key docs: buv.algorithms.registry.ddpg.
+# The paper's algorithm (Algorithm 1).
 defaults:
-  - ddpg_schema
+  - /schema/algo/ddpg@_here_  # its dataclass, buv.algorithms.registry.ddpg
   - _self_

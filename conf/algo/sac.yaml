@@ -1,5 +1,4 @@
 # Fig. 7 baseline: TanhNormal actor, twin critics, tuned entropy temperature.
-# Schema and per-key docs: buv.algorithms.registry.sac.
 defaults:
-  - sac_schema
+  - /schema/algo/sac@_here_  # its dataclass, buv.algorithms.registry.sac
   - _self_

@@ -1,5 +1,4 @@
 # Fig. 7 baseline: twin critics, delayed actor, target-policy smoothing.
-# Schema and per-key docs: buv.algorithms.registry.td3.
 defaults:
-  - td3_schema
+  - /schema/algo/td3@_here_  # its dataclass, buv.algorithms.registry.td3
   - _self_

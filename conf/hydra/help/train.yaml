@@ -13,7 +13,7 @@ template: |-
     buv-train resume=runs/<date>/<time>                continue a stopped run in its run dir
 
   Groups (group=option; the default first):
-    algo=ddpg | td3 | sac                    the learner and its hyper-parameters (buv/algorithms/config.py)
+    algo=ddpg | td3 | sac | redq | crossq    the learner and its hyper-parameters (buv/algorithms/registry/)
     supervision=pid | none                   the PID supervisor mixed in at a decaying rate, eqs. 17-19
     replay=prioritized | uniform             the replay buffer (buv/replay.py)
     exploration=decay | none                 Gaussian action noise, decaying per episode (eq. 20)
