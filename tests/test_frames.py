@@ -36,3 +36,9 @@ def test_body_to_world_inverts_world_to_body_batched():
     assert torch.allclose(xw, x) and torch.allclose(yw, y)
     xb, yb = world_to_body(x, y, psi)
     assert torch.allclose(torch.hypot(xb, yb), torch.hypot(x, y))  # a rotation keeps lengths
+
+
+def test_rotations_take_plain_floats_as_well():
+    xw, yw = body_to_world(1.0, 0.0, math.pi / 2)
+    assert (xw, yw) == pytest.approx((0.0, 1.0), abs=1e-12)
+    assert world_to_body(xw, yw, math.pi / 2) == pytest.approx((1.0, 0.0), abs=1e-12)

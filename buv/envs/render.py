@@ -17,6 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 from PIL import Image, ImageDraw
 
+from buv.sim.frames import body_to_world
+
 # Drawing sizes [m] (the picture's, not the model's: the dynamics have no hull shape).
 HULL_LENGTH, HULL_WIDTH = 0.32, 0.14
 FIN_LENGTH, FIN_WIDTH = 0.22, 0.035
@@ -44,15 +46,15 @@ def render_scene(scene: Scene, size: int = 400, extent: float = 2.0) -> np.ndarr
     """``size`` x ``size`` RGB uint8 array of ``scene``, ``extent`` metres across."""
     ppm = size / extent  # pixels per metre
     xv, yv, psi = scene.pose
-    c, s = math.cos(psi), math.sin(psi)
-    x0 = xv + c * scene.workspace_center[0] - s * scene.workspace_center[1]  # the view's centre
-    y0 = yv + s * scene.workspace_center[0] + c * scene.workspace_center[1]
+    dx0, dy0 = body_to_world(*scene.workspace_center, psi)
+    x0, y0 = xv + dx0, yv + dy0  # the view's centre
 
     def px(x: float, y: float) -> tuple[float, float]:  # world -> pixel (col, row)
         return (size / 2 + (y - y0) * ppm, size / 2 - (x - x0) * ppm)
 
     def body(bx: float, by: float) -> tuple[float, float]:  # body -> pixel
-        return px(xv + c * bx - s * by, yv + s * bx + c * by)
+        dx, dy = body_to_world(bx, by, psi)
+        return px(xv + dx, yv + dy)
 
     img = Image.new("RGB", (size, size), WATER)
     draw = ImageDraw.Draw(img, "RGBA")
@@ -98,8 +100,8 @@ def scene_of(td, env_config, i: int = 0, label: str = "") -> Scene:
     return Scene(pose=tuple(td.get("vehicle_pose")[i].tolist()),
                  target=tuple(td.get("target_world")[i].tolist()),
                  fin_frequency=tuple(td.get("fin_frequency")[i].tolist()),
-                 workspace_center=tuple(v / 1000.0 for v in task.workspace_center_mm),
-                 tolerance=task.tolerance_mm / 1000.0,
+                 workspace_center=task.workspace_center,
+                 tolerance=task.tolerance,
                  in_tolerance=bool(td.get("in_tolerance")[i].item()),
                  camera=(cam.min_range, cam.max_range, math.radians(cam.half_angle_deg)),
                  label=label)

@@ -10,7 +10,7 @@ north, y east; body x forward, y starboard; the heading ``psi`` [rad] is positiv
               [sin psi,  cos psi]],
 
 Every function works elementwise on tensors of any (broadcastable) shape, so a batch of vehicles
-is one call.
+is one call; the rotations also take plain floats (for drawing one vehicle).
 """
 
 from __future__ import annotations
@@ -25,18 +25,22 @@ def ssa(angle: torch.Tensor) -> torch.Tensor:
     return torch.remainder(angle + math.pi, 2 * math.pi) - math.pi
 
 
-def body_to_world(x: torch.Tensor, y: torch.Tensor, psi: torch.Tensor
-                  ) -> tuple[torch.Tensor, torch.Tensor]:
+def _cos_sin(psi):
+    if isinstance(psi, torch.Tensor):
+        return torch.cos(psi), torch.sin(psi)
+    return math.cos(psi), math.sin(psi)
+
+
+def body_to_world(x, y, psi):
     """``R(psi) [x, y]``: a body-frame vector (e.g. the velocity ``u, v``) in the world frame."""
-    cos, sin = torch.cos(psi), torch.sin(psi)
+    cos, sin = _cos_sin(psi)
     return x * cos - y * sin, x * sin + y * cos
 
 
-def world_to_body(x: torch.Tensor, y: torch.Tensor, psi: torch.Tensor
-                  ) -> tuple[torch.Tensor, torch.Tensor]:
+def world_to_body(x, y, psi):
     """``R(psi)^T [x, y]``: a world-frame vector (e.g. the vehicle-to-target offset) in the body
     frame of a vehicle with heading ``psi``."""
-    cos, sin = torch.cos(psi), torch.sin(psi)
+    cos, sin = _cos_sin(psi)
     return cos * x + sin * y, -sin * x + cos * y
 
 
