@@ -19,7 +19,4 @@ def in_view(target_body: torch.Tensor, cam: CameraConfig) -> torch.Tensor:
     """Whether a target at body-frame position ``target_body`` [..., 2] (m) is seen: its range is in
     [min_range, max_range] and its bearing within +-half_angle of straight ahead."""
     x, y = target_body[..., 0], target_body[..., 1]
-    rng = torch.hypot(x, y)
-    bearing = torch.atan2(y, x)
-    return (rng >= cam.min_range) & (rng <= cam.max_range) & (
-        bearing.abs() <= math.radians(cam.half_angle_deg))
+    return in_view_polar(torch.hypot(x, y), torch.atan2(y, x), cam)
