@@ -168,9 +168,10 @@ def loss_action_spec(action_spec: TensorSpec | None):
     return None if action_spec is None else unbatched_action_spec(action_spec)
 
 
-def entropy_terms(loss: LossModule, batch: TensorDictBase) -> LossTerms:
-    """The terms of a maximum-entropy loss whose ``forward`` returns ``loss_qvalue``, ``loss_actor``,
-    ``loss_alpha``, ``alpha``, ``entropy`` and writes ``|delta|`` to ``batch["td_error"]``."""
+def entropy_terms(loss: LossModule, batch: TensorDictBase, update_actor: bool = True) -> LossTerms:
+    """The terms of a maximum-entropy loss whose ``forward`` returns ``loss_qvalue``,
+    ``loss_actor``, ``loss_alpha``, ``alpha``, ``entropy`` and writes ``|delta|`` to
+    ``batch["td_error"]`` (no policy delay: ``update_actor`` is always True)."""
     out = loss(batch)
     return LossTerms(losses={CRITIC: out["loss_qvalue"], ACTOR: out["loss_actor"],
                              "alpha": out["loss_alpha"]},

@@ -36,9 +36,5 @@ def build_loss(cfg: CrossQConfig, actor, critic, action_spec) -> CrossQLoss:
                       action_spec=loss_action_spec(action_spec))
 
 
-def compute_terms(loss: CrossQLoss, batch, update_actor: bool):
-    return entropy_terms(loss, batch)
-
-
-ALGORITHM = Algorithm("crossq", CrossQConfig, build_loss, compute_terms, entropy_groups,
+ALGORITHM = Algorithm("crossq", CrossQConfig, build_loss, entropy_terms, entropy_groups,
                       stochastic=True, critic_batch_norm=True, target_networks=False)

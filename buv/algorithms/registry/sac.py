@@ -31,9 +31,5 @@ def build_loss(cfg: SACConfig, actor, critic, action_spec) -> SACLoss:
                    action_spec=loss_action_spec(action_spec), delay_qvalue=True)
 
 
-def compute_terms(loss: SACLoss, batch, update_actor: bool):
-    return entropy_terms(loss, batch)
-
-
-ALGORITHM = Algorithm("sac", SACConfig, build_loss, compute_terms, entropy_groups,
+ALGORITHM = Algorithm("sac", SACConfig, build_loss, entropy_terms, entropy_groups,
                       stochastic=True)
