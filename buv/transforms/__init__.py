@@ -12,11 +12,11 @@ from buv.transforms.disturbance import (
 from buv.transforms.metrics import TrackingMetrics
 from buv.transforms.reward import RewardConfig, TrackingReward
 from buv.transforms.shaping import GompertzShaping, ShapingConfig, gompertz, round_half_away
-from buv.transforms.state import ObservationConfig, TrackingState
+from buv.transforms.state import ObservationConfig, TrackingState, tracking_state
 
 __all__ = [
     "ControlDisturbance", "ControlDisturbanceConfig", "DisturbanceConfig", "GompertzShaping",
     "ObservationConfig", "PushConfig", "RandomPush", "RewardConfig", "ShapingConfig",
     "StateDisturbance", "StateDisturbanceConfig", "TrackingMetrics", "TrackingReward",
-    "TrackingState", "gompertz", "round_half_away",
+    "TrackingState", "gompertz", "round_half_away", "tracking_state",
 ]

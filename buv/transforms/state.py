@@ -24,6 +24,17 @@ class ObservationConfig:
               "five finite numbers > 0 for dx, dy, dpsi, u, r")
 
 
+def tracking_state(target_body: torch.Tensor, velocity: torch.Tensor, p_c: torch.Tensor,
+                   inv_scale: torch.Tensor, tolerance: float) -> torch.Tensor:
+    """Eq. 5 on plain tensors: ``target_body`` [..., 3] (x_o, y_o [m], bearing [rad]) and
+    ``velocity`` [..., 3] (u, v [m/s], r [rad/s]) -> [..., 6]. ``TrackingState`` and the exported
+    policy of ``buv.export`` both compute the observation with it."""
+    dp = target_body[..., :2] - p_c
+    d_flag = (dp.norm(dim=-1, keepdim=True) < tolerance).to(target_body.dtype)
+    raw = torch.cat((dp, target_body[..., 2:3], velocity[..., 0:1], velocity[..., 2:3]), -1)
+    return torch.cat((d_flag, raw * inv_scale), -1)
+
+
 class TrackingState(Transform):
     """Writes ``observation`` = [D, dx/s1, dy/s2, dpsi/s3, u/s4, r/s5] (eq. 5) from the raw keys.
 
@@ -42,11 +53,8 @@ class TrackingState(Transform):
         self.out_key = out_key
 
     def _call(self, td: TensorDictBase) -> TensorDictBase:
-        tb, vel = td.get("target_body"), td.get("vehicle_velocity")
-        dp = tb[..., :2] - self.p_c
-        d_flag = (dp.norm(dim=-1, keepdim=True) < self.tolerance).to(tb.dtype)
-        raw = torch.cat((dp, tb[..., 2:3], vel[..., 0:1], vel[..., 2:3]), -1)
-        td.set(self.out_key, torch.cat((d_flag, raw * self.inv_scale), -1))
+        td.set(self.out_key, tracking_state(td.get("target_body"), td.get("vehicle_velocity"),
+                                            self.p_c, self.inv_scale, self.tolerance))
         return td
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:

@@ -1,0 +1,194 @@
+"""``buv-export <run dir or .pt> format=onnx|torchscript``: a trained policy as one self-contained
+graph that an embedded computer runs on what the vehicle measures.
+
+    buv-export runs/2025-01-01/12-00-00                       # ONNX, <run dir>/export/policy.onnx
+    buv-export runs/.../checkpoints/last.pt format=torchscript gompertz=true out=deploy/policy.pt
+
+The graph's input is the sensor reading, ``sensor`` [batch, 4]: the target's position in the body
+frame x_o, y_o [m] (x forward, y starboard, from the stereo camera) and the vehicle's surge speed
+u [m/s] and yaw rate r [rad/s] (clockwise positive). Inside it: the bearing atan2(y_o, x_o), the
+observation of eq. 5 (``buv.transforms.state.tracking_state``, with the run's workspace centre,
+tolerance and scales), the actor of Fig. 4a (deterministic; SAC: tanh of its mean), the env's
+clip to [-1, 1] and, with ``gompertz=true``, the shaping of eq. 21. Its output, ``fins``
+[batch, 2], is the normalised frequencies [f_1 (left), f_2 (right)] in [-1, 1], one command per
+control period. A JSON beside it (``policy.json``) gives that layout with units, the control
+period, the constants in the graph and the run's whole config.
+
+Keys: ``format`` (onnx | torchscript), ``gompertz`` (auto = as the run trained | true | false),
+``checkpoint_name`` (best | last, for a run dir), ``out`` (the policy file; the JSON goes beside).
+ONNX needs the ``[export]`` extra (onnx, onnxruntime, onnxscript).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import sys
+import warnings
+from pathlib import Path
+
+import torch
+from torch import nn
+
+from buv.transforms.shaping import ShapingConfig, gompertz
+from buv.transforms.state import tracking_state
+
+log = logging.getLogger("buv.export")
+
+FORMATS = ("onnx", "torchscript")
+SUFFIX = {"onnx": ".onnx", "torchscript": ".pt"}
+SENSOR = [("x_o", "m", "target position ahead of the vehicle (body frame, x forward)"),
+          ("y_o", "m", "target position to starboard (body frame, y starboard)"),
+          ("u", "m/s", "surge speed (body frame)"),
+          ("r", "rad/s", "yaw rate, positive clockwise seen from above")]
+FINS = [("f_1", "1", "left fin frequency, normalised to [-1, 1] (sign: thrust direction)"),
+        ("f_2", "1", "right fin frequency, normalised to [-1, 1]")]
+OPSET = 18
+
+
+class ExportError(ValueError):
+    """An export argument that is not allowed (the message names it)."""
+
+
+class SensorPolicy(nn.Module):
+    """sensor [..., 4] = (x_o, y_o, u, r) -> fins [..., 2], everything between inside."""
+
+    def __init__(self, net: nn.Module, stochastic: bool, workspace_center, tolerance: float,
+                 scale, shaping: ShapingConfig | None):
+        super().__init__()
+        self.net, self.stochastic = net, bool(stochastic)
+        self.register_buffer("p_c", torch.tensor(workspace_center, dtype=torch.float32))
+        self.register_buffer("inv_scale", 1.0 / torch.tensor(scale, dtype=torch.float32))
+        self.tolerance = float(tolerance)
+        self.shaping = shaping
+
+    def forward(self, sensor: torch.Tensor) -> torch.Tensor:
+        x, y = sensor[..., 0:1], sensor[..., 1:2]
+        target_body = torch.cat((x, y, torch.atan2(y, x)), -1)
+        velocity = torch.cat((sensor[..., 2:3], torch.zeros_like(x), sensor[..., 3:4]), -1)
+        out = self.net(tracking_state(target_body, velocity, self.p_c, self.inv_scale,
+                                      self.tolerance))
+        fins = torch.tanh(out[..., :2]) if self.stochastic else out  # SAC: the TanhNormal's mode
+        fins = fins.clamp(-1.0, 1.0)  # what the env executes
+        if self.shaping is not None:
+            c = self.shaping
+            fins = gompertz(fins, c.k, c.a, c.b, c.quantum)
+        return fins
+
+
+def sensor_policy(policy, gompertz_shaping: bool) -> SensorPolicy:
+    """The ``SensorPolicy`` of a ``buv.load_policy`` result, with the run's env constants."""
+    from buv.envs.factory import mdp_transforms
+    from buv.models.factory import STOCHASTIC_ALGORITHMS
+    from buv.transforms import TrackingState
+
+    cfg = policy.config
+    stochastic = cfg.algo.name in STOCHASTIC_ALGORITHMS
+    net = policy.actor.module[0].module[0] if stochastic else policy.actor.module
+    (state,) = [t for t in mdp_transforms(cfg.env) if isinstance(t, TrackingState)]
+    return SensorPolicy(net, stochastic, state.p_c.tolist(), state.tolerance,
+                        cfg.env.observation.scale,
+                        cfg.env.shaping if gompertz_shaping else None).eval()
+
+
+def export_policy(checkpoint: str | Path, fmt: str = "onnx", gompertz_shaping: str | bool = "auto",
+                  out: str | Path | None = None, checkpoint_name: str = "best") -> dict:
+    """Write the policy file and its JSON; returns the JSON's content (with ``file``, ``json``)."""
+    from buv.config import to_container
+    from buv.load import load_policy
+
+    if fmt not in FORMATS:
+        raise ExportError(f"format={fmt!r} is not allowed: format must be one of {FORMATS}")
+    if gompertz_shaping not in ("auto", True, False):
+        raise ExportError(f"gompertz={gompertz_shaping!r} is not allowed: gompertz must be "
+                          "auto (as the run trained), true or false")
+    policy = load_policy(checkpoint, deterministic=True, name=checkpoint_name)
+    cfg = policy.config
+    shaped = cfg.env.shaping.gompertz if gompertz_shaping == "auto" else gompertz_shaping
+    module = sensor_policy(policy, shaped)
+    out = (Path(policy.info["run_dir"]) / "export" / f"policy{SUFFIX[fmt]}" if out is None
+           else Path(out))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    example = torch.tensor([[0.4, 0.0, 0.0, 0.0], [0.8, 0.2, 0.05, -0.1]])
+    tmp = out.with_name(out.name + ".tmp")
+    logging.getLogger("torch.onnx").setLevel(logging.ERROR)  # "torchvision is not installed" x4
+    with torch.no_grad(), warnings.catch_warnings():
+        warnings.simplefilter("ignore", FutureWarning)  # torch.jit's deprecation notice
+        if fmt == "onnx":
+            torch.onnx.export(module, (example,), str(tmp), input_names=["sensor"],
+                              output_names=["fins"], opset_version=OPSET, dynamo=True,
+                              dynamic_shapes={"sensor": {0: torch.export.Dim("batch")}},
+                              external_data=False, verbose=False)
+        else:
+            torch.jit.trace(module, example).save(str(tmp))
+    tmp.replace(out)  # no half-written policy file
+    meta = {
+        "format": fmt, "file": out.name,
+        "input": {"name": "sensor", "shape": ["batch", 4], "dtype": "float32",
+                  "layout": [dict(zip(("name", "unit", "meaning"), s, strict=True)) for s in SENSOR]},
+        "output": {"name": "fins", "shape": ["batch", 2], "dtype": "float32",
+                   "layout": [dict(zip(("name", "unit", "meaning"), f, strict=True)) for f in FINS]},
+        "control_period_s": cfg.env.sim.control_dt,
+        "in_graph": {"observation": "eq. 5 (bearing, D flag, scaled errors)",
+                     "workspace_center_m": [round(v, 6) for v in module.p_c.tolist()],
+                     "tolerance_m": module.tolerance,
+                     "observation_scale": list(cfg.env.observation.scale),
+                     "actor": f"Fig. 4a, {cfg.algo.name}" + (" (tanh of the mean)"
+                                                             if module.stochastic else ""),
+                     "clip": [-1.0, 1.0],
+                     "gompertz": ({"k": cfg.env.shaping.k, "a": cfg.env.shaping.a,
+                                   "b": cfg.env.shaping.b, "quantum": cfg.env.shaping.quantum}
+                                  if shaped else None)},
+        "source": {k: policy.info.get(k) for k in ("checkpoint", "run_dir", "algo", "seed", "frames")},
+        "config": to_container(cfg),
+    }
+    meta_file = out.with_suffix(".json")
+    meta_file.write_text(json.dumps(meta, indent=2, default=str) + "\n")
+    return {**meta, "file": str(out), "json": str(meta_file)}
+
+
+def _parse(argv: list[str]) -> dict:
+    keys = {"format": "onnx", "gompertz": "auto", "out": None, "checkpoint_name": "best"}
+    paths, given = [], {}
+    for a in argv:
+        if "=" not in a:
+            paths.append(a)
+            continue
+        k, v = a.split("=", 1)
+        if k not in keys:
+            raise ExportError(f"{k}={v!r}: unknown key; keys are {sorted(keys)}")
+        given[k] = v
+    if len(paths) != 1:
+        raise ExportError("give one run dir or .pt file, then key=value pairs "
+                          f"({', '.join(sorted(keys))}); got {paths or 'none'}")
+    args = {**keys, **given, "checkpoint": paths[0]}
+    g = str(args["gompertz"]).lower()
+    args["gompertz"] = {"true": True, "false": False}.get(g, g)
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if not argv or argv[0] in ("-h", "--help"):
+        print(__doc__)
+        return 0
+    torch.set_num_threads(1)
+    logging.basicConfig(level=logging.WARNING, format="%(message)s")  # quiet exporter internals
+    log.setLevel(logging.INFO)
+    from buv.load import PolicyLoadError
+
+    try:
+        a = _parse(argv)
+        meta = export_policy(a["checkpoint"], a["format"], a["gompertz"], a["out"],
+                             a["checkpoint_name"])
+    except (ExportError, PolicyLoadError) as err:
+        print(f"export error: {err}", file=sys.stderr)
+        return 2
+    log.info("wrote %s and %s (input %s [m, m, m/s, rad/s] -> fins [f_1, f_2], every %g s%s)",
+             meta["file"], meta["json"], meta["input"]["name"], meta["control_period_s"],
+             ", Gompertz shaping inside" if meta["in_graph"]["gompertz"] else "")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,72 @@
+"""The loop an embedded computer runs with an exported policy (``buv-export ... format=onnx``):
+read the sensors, run the graph, command the fins, once per control period. numpy and
+onnxruntime only (no torch, no buv):
+
+    python examples/deploy.py runs/<date>/<time>/export/policy.onnx --demo 8
+
+``policy.json`` beside the ``.onnx`` says what goes in and out: ``sensor`` = [x_o, y_o, u, r]
+(target position in the body frame [m] from the stereo camera, surge speed [m/s], yaw rate
+[rad/s]) and ``fins`` = [f_1, f_2] (normalised left/right fin frequencies in [-1, 1]), and the
+control period. On the vehicle, ``read_sensors`` and ``command_fins`` are the board's drivers;
+``--demo`` feeds a fixed reading (a target 0.8 m ahead, 0.2 m to starboard, at rest) instead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import onnxruntime as ort
+
+
+class Policy:
+    """One exported policy: ``policy(sensor)`` with ``sensor`` = [x_o, y_o, u, r] -> [f_1, f_2]."""
+
+    def __init__(self, onnx_file: str | Path):
+        onnx_file = Path(onnx_file)
+        self.meta = json.loads(onnx_file.with_suffix(".json").read_text())
+        self.session = ort.InferenceSession(str(onnx_file), providers=["CPUExecutionProvider"])
+        self.input = self.meta["input"]["name"]
+        self.period = float(self.meta["control_period_s"])
+
+    def __call__(self, sensor) -> np.ndarray:
+        x = np.asarray(sensor, dtype=np.float32).reshape(1, 4)
+        return self.session.run(None, {self.input: x})[0][0]
+
+
+def control_loop(policy: Policy, read_sensors: Callable[[], np.ndarray],
+                 command_fins: Callable[[np.ndarray], None], steps: int | None = None,
+                 realtime: bool = True) -> int:
+    """Every control period: read, decide, command. A deadline clock, so a slow step is made up
+    for by the next sleep, not accumulated. Returns the steps run."""
+    deadline, n = time.monotonic(), 0
+    while steps is None or n < steps:
+        command_fins(policy(read_sensors()))
+        n += 1
+        deadline += policy.period
+        if realtime:
+            time.sleep(max(0.0, deadline - time.monotonic()))
+    return n
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("policy", help="the exported policy.onnx (its policy.json beside it)")
+    p.add_argument("--demo", type=int, default=8, help="control steps with a fixed reading")
+    p.add_argument("--no-realtime", action="store_true", help="do not wait for the control period")
+    a = p.parse_args(argv)
+    policy = Policy(a.policy)
+    reading = np.array([0.8, 0.2, 0.0, 0.0], dtype=np.float32)
+    layout = [f"{c['name']} [{c['unit']}]" for c in policy.meta["input"]["layout"]]
+    print(f"sensor {layout} every {policy.period} s")
+    control_loop(policy, lambda: reading, lambda f: print(f"fins f_1={f[0]:+.3f} f_2={f[1]:+.3f}"),
+                 steps=a.demo, realtime=not a.no_realtime)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
