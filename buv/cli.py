@@ -15,6 +15,9 @@ def _run(module: str) -> None:
     in its own globals), but leave ``sys.argv[0]`` the script's name: Hydra's completion reads it
     (``runpy.run_module(alter_sys=True)`` would replace it by the module's file)."""
     spec = importlib.util.find_spec(module)
+    if spec.submodule_search_locations is not None:  # a package: python -m runs its __main__
+        module = f"{module}.__main__"
+        spec = importlib.util.find_spec(module)
     main = importlib.util.module_from_spec(spec)
     main.__name__ = "__main__"
     sys.modules["__main__"] = main
