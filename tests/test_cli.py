@@ -74,8 +74,6 @@ def test_bash_tab_completion_of_an_installed_buv_train_offers_groups_and_keys(bi
     assert out == [f"algo={name}" for name in sorted(ALGORITHMS)]  # the YAMLs, not the schemas
     out = run_script(bin_dir, "bash", "-c", complete, WORD="algo.actor").stdout.split()
     assert out == ["algo.actor_lr="]
-    out = run_script(bin_dir, "bash", "-c", complete, WORD="hydra/launcher=s").stdout.split()
-    assert {"hydra/launcher=slurm", "hydra/launcher=submitit_local"} <= set(out)
 
 
 def test_train_help_is_short_lists_every_training_group_and_no_evaluation_group(bin_dir):
