@@ -78,12 +78,13 @@ class SensorPolicy(nn.Module):
 
 def sensor_policy(policy, gompertz_shaping: bool) -> SensorPolicy:
     """The ``SensorPolicy`` of a ``buv.load_policy`` result, with the run's env constants."""
+    from torchrl.modules import ProbabilisticActor
+
     from buv.envs.factory import mdp_transforms
-    from buv.models.factory import STOCHASTIC_ALGORITHMS
     from buv.transforms import TrackingState
 
     cfg = policy.config
-    stochastic = cfg.algo.name in STOCHASTIC_ALGORITHMS
+    stochastic = isinstance(policy.actor, ProbabilisticActor)  # trunk -> (loc, scale) -> TanhNormal
     net = policy.actor.module[0].module[0] if stochastic else policy.actor.module
     (state,) = [t for t in mdp_transforms(cfg.env) if isinstance(t, TrackingState)]
     return SensorPolicy(net, stochastic, state.p_c.tolist(), state.tolerance,

@@ -20,10 +20,10 @@ import torch
 from tensordict import TensorDict
 
 import buv
+from buv.control.pid import make_pid
 from buv.envs.factory import mdp_transforms
 from buv.export import main as export_main
 from buv.load import load_policy
-from buv.training.collect import make_pid
 from buv.transforms import GompertzShaping, TrackingState
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -51,7 +51,7 @@ def clone_pid_into(run_dir: Path) -> None:
     torch.manual_seed(0)
     policy = load_policy(run_dir)
     cfg = policy.config
-    pid = make_pid(cfg.pid, cfg.env, out_key="action")
+    pid = make_pid(cfg.pid, cfg.env.sim, cfg.env.task, out_key="action")
     env = buv.make_env(64, cfg=cfg.env, transforms=[pid.make_primer()], seed=0)
     with torch.no_grad():
         td = env.rollout(60, pid, break_when_any_done=False)
