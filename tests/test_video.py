@@ -18,7 +18,8 @@ def trajectories(max_steps: int, steps: int = 8):
     """[2, steps] trajectories as the evaluation keeps them (state after each step, ``alive``)."""
     cfg = env_config(None, task={"max_steps": max_steps})
     env = buv.make_env(2, cfg=cfg, seed=0)
-    td = env.rollout(steps, break_when_any_done=False)  # random actions
+    turn = torch.tensor([[1.0, -1.0], [1.0, -1.0]])
+    td = env.rollout(steps, lambda td: td.set("action", turn), break_when_any_done=False)
     nxt = td["next"]
     done = nxt["done"]
     ended = done.long().cummax(1).values.bool()  # the env restarts a vehicle: not in a trajectory
@@ -60,3 +61,4 @@ def test_side_by_side_holds_the_last_frame_of_a_shorter_panel():
     out = side_by_side([a, b])
     assert len(out) == 3 and out[2].shape == (2, 8, 3)
     assert (out[2][:, :2] == 2).all() and (out[2][:, 6:] == 100).all() and (out[2][:, 2:6] == 255).all()
+
