@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 .PHONY: setup constraints train test lint bench clean
 
 # The extras the tests exercise (the [ray] one needs its own environment: see pyproject.toml).
-EXTRAS := dev,export,video,optuna
+EXTRAS := dev,export,video,optuna,bench
 
 # Creates .venv only if it is missing, then installs buv (editable, with the console scripts) and
 # its stack at the exact versions of constraints.txt.
@@ -36,6 +36,7 @@ lint: setup
 
 bench: setup
 	$(PY) -m buv.bench env $(ARGS)
+	$(PY) -m buv.bench train
 
 clean:
 	rm -rf .pytest_cache .ruff_cache .hypothesis

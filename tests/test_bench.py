@@ -1,28 +1,127 @@
-"""``python -m buv.bench env`` end to end on a tiny budget (figures are not asserted: no timed tests)."""
+"""``python -m buv.bench env|train|solve`` end to end on tiny budgets (figures are not asserted:
+no timed tests), the plain-torch floors, and the solve table's censoring."""
 
 import subprocess
 import sys
 
 import pytest
+import torch
 
+from buv.algorithms import ALGORITHMS
 from buv.bench import main
+
+
+def _table(out: str) -> list[list[str]]:
+    lines = [line for line in out.splitlines() if line.startswith("|")]
+    return [[c.strip() for c in line.split("|")[1:-1]] for line in lines]
 
 
 def test_bench_env_prints_the_table_with_ratios():
     out = subprocess.run(
         [sys.executable, "-m", "buv.bench", "env", "--sizes", "1", "8", "--compile", "--budget", "400"],
         capture_output=True, text=True, timeout=300, check=True).stdout
-    lines = [line for line in out.splitlines() if line.startswith("|")]
-    assert lines[0].startswith("| backend | N |")
-    rows = [line.split("|")[1:-1] for line in lines[2:]]
-    assert [r[0].strip() for r in rows] == ["gymnasium loop", "torchrl eager", "torchrl eager",
-                                            "simulator only, eager"]
+    table = _table(out)
+    assert table[0][:2] == ["backend", "N"]
+    rows = table[2:]
+    assert [r[0] for r in rows] == ["gymnasium loop", "torchrl eager", "torchrl eager",
+                                    "simulator only, eager"]
     assert [int(r[1]) for r in rows] == [1, 1, 8, 8]
     assert float(rows[0][4]) == 1.0
     assert all(float(r[3].replace(",", "")) > 0 for r in rows)
 
 
-@pytest.mark.parametrize("argv", [["env", "--sizes", "0"], ["env", "--budget", "-1"], ["nope"]])
+def test_bench_train_has_one_row_per_registered_algorithm(capsys):
+    pytest.importorskip("stable_baselines3")
+    assert main(["train", "--seconds", "0.01", "--loop-frames", "256", "--sb3-steps", "5",
+                 "--set", "collector.init_frames=256"]) == 0
+    table = _table(capsys.readouterr().out)
+    assert table[0][:5] == ["algo", "batch", "floor upd/s", "update upd/s", "x floor"]
+    rows = table[2:]
+    assert [r[0] for r in rows] == list(ALGORITHMS)
+    for r in rows:
+        nums = [float(c.replace(",", "")) for c in r[2:]]
+        assert all(v > 0 for v in nums), r  # every column measured, x floor and x SB3 included
+
+
+def test_bench_solve_runs_and_censors_the_unsolved(capsys):
+    assert main(["solve", "--seeds", "0", "--frames", "300", "--eval-every", "256", "--no-sb3",
+                 "--set", "collector.init_frames=256"]) == 0
+    rows = _table(capsys.readouterr().out)[2:]
+    assert [r[0] for r in rows] == ["buv (make train default: DDPG + PID + PER)"]
+    # 300 frames solve nothing: shown censored, never as a number of frames
+    assert rows[0][1:] == ["0/1", ">300 frames", "-"]
+
+
+@pytest.mark.parametrize("defaults", [True, False])
+def test_sb3_solve_run_evaluates_with_buvs_evaluation(defaults):
+    pytest.importorskip("stable_baselines3")
+    from buv.bench.solve import sb3_time_to_solve
+
+    assert sb3_time_to_solve("td3", 0, 260, defaults, ["eval.interval_frames=130"]) is None
+
+
+def test_solve_summary_reports_medians_only_when_most_seeds_solved():
+    from buv.bench.solve import summarize
+
+    all_solved = summarize([(1000.0, 10.0), (3000.0, 30.0), (2000.0, 20.0)], 5000)
+    assert all_solved == {"solved": "3/3", "frames": "2,000 [1,000, 3,000]",
+                          "seconds": "20 [10, 30]"}
+    one_censored = summarize([(1000.0, 10.0), None, (2000.0, 20.0)], 5000)
+    assert one_censored["solved"] == "2/3"
+    assert one_censored["frames"] == "2,000 [1,000, >5,000]"
+    assert summarize([(1000.0, 10.0), None, None], 5000)["frames"] == ">5,000 frames"
+
+
+def test_ddpg_floor_computes_the_learners_td_error():
+    """The floor is the same algorithm: with the learner's weights it gives the same |delta|."""
+    from tensordict import TensorDict
+
+    from buv.algorithms import AlgoConfig, Learner, TargetUpdateConfig
+    from buv.bench.floor import DDPGFloor
+    from buv.envs import make_env
+    from buv.models import ModelConfig, make_actor, make_critic
+
+    torch.manual_seed(0)
+    algo, target, model = AlgoConfig(), TargetUpdateConfig(), ModelConfig()
+    spec = make_env(1).action_spec
+    actor, critic = make_actor("ddpg", model, spec), make_critic("ddpg", model)
+    learner = Learner(algo, target, actor, critic, spec)
+    floor = DDPGFloor(algo, target, model)
+    floor.actor.load_state_dict(actor.module.state_dict())
+    floor.critic.load_state_dict(critic.module.state_dict())
+    for src, dst in ((floor.actor, floor.t_actor.targets[0]), (floor.critic, floor.t_critic.targets[0])):
+        dst.load_state_dict(src.state_dict())
+    g = torch.Generator().manual_seed(1)
+    obs, act, rew, nobs = (torch.randn(32, d, generator=g) for d in (6, 2, 1, 6))
+    term = torch.rand(32, 1, generator=g) < 0.3
+    batch = TensorDict({"observation": obs, "action": act.clamp(-1, 1), "next": {
+        "observation": nobs, "reward": rew, "terminated": term, "done": term,
+        "truncated": torch.zeros_like(term)}}, [32])
+    learner.update(batch)
+    td_floor = floor.update(obs, act.clamp(-1, 1), rew, nobs, term, torch.ones(32, 1))
+    torch.testing.assert_close(td_floor, batch["td_error"], rtol=1e-5, atol=1e-6)
+
+
+@pytest.mark.parametrize("algo", ["ddpg", "td3", "sac"])
+def test_every_floor_update_moves_the_nets_and_returns_priorities(algo):
+    from buv.algorithms import AlgoConfig, TargetUpdateConfig
+    from buv.bench.floor import FLOORS, random_batch
+    from buv.models import ModelConfig
+
+    torch.manual_seed(0)
+    model = ModelConfig()
+    floor = FLOORS[algo](AlgoConfig(name=algo), TargetUpdateConfig(), model)
+    before = [p.clone() for p in floor.actor.parameters()]
+    batch = random_batch(16, model, torch.Generator().manual_seed(0))
+    for _ in range(2):  # TD3's actor moves on the second update
+        td = floor.update(*batch)
+    assert td.shape == (16,) and (td >= 0).all()
+    assert any(not torch.equal(a, b) for a, b in zip(before, floor.actor.parameters(), strict=True))
+
+
+@pytest.mark.parametrize("argv", [["env", "--sizes", "0"], ["env", "--budget", "-1"], ["nope"],
+                                  ["train", "--seconds", "0"], ["train", "--algos", "nope"],
+                                  ["solve", "--frames", "0"]])
 def test_bench_rejects_bad_arguments(argv, capsys):
     with pytest.raises(SystemExit) as exc:
         main(argv)

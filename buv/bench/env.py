@@ -1,9 +1,8 @@
-"""Benchmarks that print figures; performance goals are checked here, never by timed tests.
-
-``python -m buv.bench env``: vehicle-steps per second through TorchRL (``env.rollout`` with the MDP
-transforms and random actions) for several batch sizes, against the gymnasium single-vehicle loop
-measured in the same run. ``--compile`` adds rows with the physics step under ``torch.compile``;
-the last rows time the bare simulator (no TorchRL) at the largest N, to show where time goes.
+"""``python -m buv.bench env``: vehicle-steps per second through TorchRL (``env.rollout`` of
+``buv.make_env`` with the MDP transforms and random actions) for several batch sizes, against the
+gymnasium single-vehicle loop measured in the same run. ``--compile`` adds rows with the physics
+step under ``torch.compile``; the last rows time the bare simulator (no TorchRL) at the largest N,
+to show where time goes.
 
 ``python -m buv.bench gym-vector``: what a gymnasium client gets at N vehicles, gymnasium's
 ``SyncVectorEnv`` of N single-vehicle envs against ``make_vec``'s vector entry point (the batched
@@ -12,8 +11,6 @@ plant), measured in the same run.
 
 from __future__ import annotations
 
-import argparse
-import sys
 import time
 
 import torch
@@ -124,42 +121,4 @@ def format_rows(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m buv.bench", description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest="what", required=True)
-    p = sub.add_parser("env", help="env throughput: TorchRL batched vs the gymnasium loop")
-    p.add_argument("--sizes", type=int, nargs="+", default=[1, 64, 1024, 4096],
-                   help="numbers of vehicles N to measure (eager)")
-    p.add_argument("--compile", type=int, nargs="*", default=[4096], metavar="N",
-                   help="N to measure with torch.compile'd physics (default 4096; none: --compile)")
-    p.add_argument("--budget", type=int, default=1_000_000,
-                   help="vehicle-steps per row (steps = budget / N, clamped to [50, 2000])")
-    p.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
-    p = sub.add_parser("gym-vector", help="gymnasium vector envs: SyncVectorEnv vs the batched plant")
-    p.add_argument("--num-envs", type=int, default=64, help="vehicles N (default 64)")
-    p.add_argument("--steps", type=int, default=100, help="vector steps per row (default 100)")
-    p.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
-    args = parser.parse_args(argv)
-    if args.what == "gym-vector":
-        if args.num_envs < 1 or args.steps < 1:
-            parser.error(f"--num-envs and --steps must be >= 1, got {args.num_envs}, {args.steps}")
-        torch.set_num_threads(args.threads)
-        print(format_rows(bench_gym_vector(args.num_envs, args.steps)).replace("x gym loop",
-                                                                               "x SyncVectorEnv"))
-        return 0
-    for name, vals in (("--sizes", args.sizes), ("--compile", args.compile)):
-        bad = [v for v in vals if v < 1]
-        if bad:
-            parser.error(f"{name} values must be >= 1, got {bad}")
-    if args.budget < 1:
-        parser.error(f"--budget must be >= 1, got {args.budget}")
-    torch.set_num_threads(args.threads)
-    print(f"torch {torch.__version__}, {torch.get_num_threads()} thread(s), "
-          f"budget {args.budget:,} vehicle-steps per row", flush=True)
-    rows = bench_env(args.sizes, args.budget, args.compile)
-    print(format_rows(rows))
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+__all__ = ["bench_env", "bench_gym_vector", "format_rows"]

@@ -1,0 +1,5 @@
+import sys
+
+from buv.bench import main
+
+sys.exit(main())

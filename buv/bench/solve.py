@@ -1,0 +1,124 @@
+"""``python -m buv.bench solve``: frames and seconds until the first evaluation that holds the
+target from all four of the paper's starts (``eval/success_rate`` = 1), per method and seed.
+
+``buv`` is ``make train``'s default run (``buv.train.train``; its evaluation every
+``eval.interval_frames``); Stable-Baselines3's DDPG and TD3 run on ``buv/Tracking-v0`` with SB3's
+defaults and with ``buv``'s settings (``buv.bench.sb3``), evaluated by the same code
+(``buv.training.evaluate.evaluate_policy``) at the same interval, the clock running through the
+evaluations for both. A seed that never holds within the frame budget is censored: shown as
+``>budget``, never averaged in; the median is reported only when most seeds solved.
+"""
+
+from __future__ import annotations
+
+import csv
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import torch
+
+from buv.bench.train import train_config
+
+SOLVE_OVERRIDES = ["logger=none", "logger.progress_bar=false", "checkpoint.enabled=false"]
+
+
+def buv_time_to_solve(seed: int, frames: int, overrides: list[str] = ()) -> tuple[float, float] | None:
+    """(frames, seconds) at ``make train``'s first evaluation with success rate 1, or None."""
+    from buv.train import train
+
+    base = train_config("ddpg", [*SOLVE_OVERRIDES, *overrides])
+    cfg = train_config("ddpg", [*SOLVE_OVERRIDES, *overrides, f"seed={seed}",
+                                f"total_frames={frames}",
+                                f"logger.interval_frames={base.eval.interval_frames}"])
+    with tempfile.TemporaryDirectory(prefix="buv-solve-") as run_dir:
+        train(cfg, run_dir)
+        with (Path(run_dir) / "metrics.csv").open(newline="") as f:
+            rows = list(csv.DictReader(f))
+    wall = {r["frames"]: float(r["perf/wall_time"]) for r in rows if r.get("perf/wall_time")}
+    for r in rows:
+        if r.get("eval/success_rate") and float(r["eval/success_rate"]) >= 1.0:
+            return float(r["frames"]), wall.get(r["frames"], float("nan"))
+    return None
+
+
+class _SB3Policy:
+    """A TensorDict policy over an SB3 model's deterministic action, for buv's evaluation."""
+
+    def __init__(self, model):
+        self.model = model
+
+    def __call__(self, td):
+        action, _ = self.model.predict(td.get("observation").cpu().numpy(), deterministic=True)
+        return td.set("action", torch.as_tensor(action, dtype=torch.float32))
+
+
+def sb3_time_to_solve(algo: str, seed: int, frames: int, defaults: bool,
+                      overrides: list[str] = ()) -> tuple[float, float] | None:
+    """(frames, seconds) at SB3's first evaluation with success rate 1, or None."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from buv.bench.sb3 import sb3_model
+    from buv.training.evaluate import evaluate_policy
+
+    cfg = train_config(algo, [*SOLVE_OVERRIDES, *overrides, f"seed={seed}"])
+    torch.set_num_threads(1)
+    every, hold_min, eval_seed = cfg.eval.interval_frames, cfg.eval.hold_min, seed + 10_000
+    found: list[tuple[float, float]] = []
+    t0 = time.perf_counter()
+
+    class Evaluate(BaseCallback):
+        def _on_step(self) -> bool:
+            if self.num_timesteps % every:
+                return True
+            stats, _ = evaluate_policy(cfg.env, _SB3Policy(self.model), hold_min, "cpu", eval_seed)
+            if bool(stats.success.all()):
+                found.append((float(self.num_timesteps), time.perf_counter() - t0))
+                return False
+            return True
+
+    model = sb3_model(cfg, seed=seed, defaults=defaults)
+    model.learn(frames, callback=Evaluate())
+    return found[0] if found else None
+
+
+def summarize(results: list[tuple[float, float] | None], budget: int) -> dict[str, str]:
+    """Median and range over seeds; censored seeds as ``>budget`` (median only if most solved)."""
+    solved = [r for r in results if r is not None]
+    n, k = len(results), len(solved)
+
+    def col(i: int, fmt: str) -> str:
+        vals = sorted(r[i] for r in solved)
+        if k * 2 <= n:
+            return f">{budget:,} frames" if i == 0 else "-"
+        padded = vals + [float("inf")] * (n - k)
+        hi = fmt.format(vals[-1]) if k == n else f">{budget:,}" if i == 0 else "censored"
+        return f"{fmt.format(statistics.median(padded))} [{fmt.format(vals[0])}, {hi}]"
+
+    return {"solved": f"{k}/{n}", "frames": col(0, "{:,.0f}"), "seconds": col(1, "{:.0f}")}
+
+
+def bench_solve(seeds: list[int], frames: int, sb3: bool = True, eval_every: int | None = None,
+                overrides: list[str] = ()) -> list[dict]:
+    """One row per method; ``eval_every`` [frames] overrides ``eval.interval_frames`` for all,
+    ``overrides`` (Hydra syntax) change the config of every method (SB3: its env and eval)."""
+    extra = [*overrides, *([] if eval_every is None else [f"eval.interval_frames={eval_every}"])]
+    rows = [{"method": "buv (make train default: DDPG + PID + PER)",
+             **summarize([buv_time_to_solve(s, frames, extra) for s in seeds], frames)}]
+    if sb3:
+        for algo in ("ddpg", "td3"):
+            for defaults, label in ((True, "SB3 defaults"), (False, "buv's nets/batch/gamma/lr")):
+                res = [sb3_time_to_solve(algo, s, frames, defaults, extra) for s in seeds]
+                rows.append({"method": f"SB3 {algo.upper()} ({label})", **summarize(res, frames)})
+    return rows
+
+
+def format_solve_rows(rows: list[dict]) -> str:
+    lines = ["| method | seeds solved | frames to solve: median [min, max] | seconds: median [min, max] |",
+             "|---|---:|---:|---:|"]
+    lines += [f"| {r['method']} | {r['solved']} | {r['frames']} | {r['seconds']} |" for r in rows]
+    return "\n".join(lines)
+
+
+__all__ = ["bench_solve", "buv_time_to_solve", "format_solve_rows", "sb3_time_to_solve", "summarize"]

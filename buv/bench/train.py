@@ -1,0 +1,175 @@
+"""``python -m buv.bench train``: where a gradient update's time goes, per algorithm, in one run.
+
+For every algorithm of the registry (``buv.algorithms.ALGORITHMS``), on ``make train``'s own
+configuration (``conf/config.yaml`` with ``algo=<name>``), the rows measure:
+
+- ``floor``: the plain-torch update of that algorithm (``buv.bench.floor``) on the same nets,
+  batch, optimizers and target periods -- what an update costs with nothing around it;
+- ``update``: ``buv``'s ``Learner.update`` alone, on one prioritized replay sample;
+- ``sample+update+prio``: ``rb.sample()``, the update and ``rb.update_tensordict_priority``, the
+  inner loop of ``buv.train`` on a filled prioritized buffer;
+- ``loop``: ``buv.train.train`` itself (collector, replay, updates, logging; no evaluation, no
+  checkpoints) after its warm-up frames: updates/s and frames/s;
+- ``SB3``: Stable-Baselines3's same algorithm on ``buv/Tracking-v0`` with the same nets, batch,
+  gamma and learning rates, one update per env step (``buv.bench.sb3``; needs ``.[bench]``).
+
+``x floor`` = update / floor (1 = no overhead); ``x SB3`` = loop updates/s / SB3 updates/s.
+"""
+
+from __future__ import annotations
+
+import csv
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import torch
+from tensordict import TensorDict
+
+CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
+
+
+def train_config(algo: str, overrides: list[str] = ()):
+    """``make train``'s config for ``algo`` (Hydra composition of ``conf/``), plus ``overrides``."""
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    from buv.config import load_config
+
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=[f"algo={algo}", *overrides])
+    return load_config(cfg)
+
+
+def rate(fn: Callable[[], object], seconds: float, warmup: int = 3, min_calls: int = 5) -> float:
+    """Calls per second of ``fn`` over at least ``seconds`` (and ``min_calls``), after ``warmup``."""
+    for _ in range(warmup):
+        fn()
+    n, t0 = 0, time.perf_counter()
+    while True:
+        fn()
+        n += 1
+        dt = time.perf_counter() - t0
+        if n >= min_calls and dt >= seconds:
+            return n / dt
+
+
+def filled_buffer(cfg, n: int, generator: torch.Generator):
+    """``make train``'s replay buffer holding ``n`` random transitions of the training keys."""
+    from buv.replay import make_replay_buffer
+
+    m, g = cfg.model, generator
+
+    def r(*shape):
+        return torch.randn(n, *shape, generator=g)
+
+    flag = torch.zeros(n, 1, dtype=torch.bool)
+    data = TensorDict({
+        "observation": r(m.obs_dim), "action": r(m.action_dim).clamp(-1, 1),
+        "supervised": torch.rand(n, 1, generator=g) < 0.5, "pid_action": r(m.action_dim).clamp(-1, 1),
+        "next": {"observation": r(m.obs_dim), "reward": r(1), "done": flag, "terminated": flag,
+                 "truncated": flag},
+    }, batch_size=[n])
+    rb = make_replay_buffer(cfg.replay, cfg.algo.batch_size, cfg.device, generator=g)
+    rb.extend(data)
+    return rb
+
+
+def learner_rows(cfg, seconds: float, fill: int) -> dict[str, float]:
+    """``update`` and ``sample+update+prio`` rates of ``buv``'s ``Learner`` for ``cfg``."""
+    from buv.algorithms import Learner
+    from buv.envs import make_env
+    from buv.models import make_actor, make_critic
+
+    torch.manual_seed(0)
+    spec = make_env(1, cfg=cfg.env).action_spec
+    actor = make_actor(cfg.algo.name, cfg.model, spec, cfg.device)
+    critic = make_critic(cfg.algo.name, cfg.model, cfg.device)
+    learner = Learner(cfg.algo, cfg.target_update, actor, critic, spec,
+                      aux_weight=cfg.supervision.aux_weight)
+    rb = filled_buffer(cfg, fill, torch.Generator().manual_seed(0))
+    batch = rb.sample()
+
+    def full():
+        sample = rb.sample()
+        learner.update(sample)
+        rb.update_tensordict_priority(sample)
+
+    return {"update": rate(lambda: learner.update(batch), seconds),
+            "sample+update+prio": rate(full, seconds)}
+
+
+def floor_rate(cfg, seconds: float) -> float | None:
+    """The plain-torch floor's updates/s, or None for an algorithm without one."""
+    from buv.bench.floor import FLOORS, random_batch
+
+    if cfg.algo.name not in FLOORS:
+        return None
+    torch.manual_seed(0)
+    floor = FLOORS[cfg.algo.name](cfg.algo, cfg.target_update, cfg.model)
+    batch = random_batch(cfg.algo.batch_size, cfg.model, torch.Generator().manual_seed(0))
+    return rate(lambda: floor.update(*batch), seconds)
+
+
+def loop_rates(cfg_overrides: list[str], algo: str, frames: int) -> dict[str, float]:
+    """``buv.train.train`` for ``frames`` frames after the warm-up; updates/s and frames/s of
+    that window (the loop's own ``perf/*`` metrics, from ``metrics.csv``)."""
+    from buv.train import train
+
+    base = train_config(algo, cfg_overrides)
+    init = base.collector.init_frames
+    cfg = train_config(algo, [*cfg_overrides, f"total_frames={init + frames}",
+                              f"logger.interval_frames={max(init, 1)}"])
+    with tempfile.TemporaryDirectory(prefix="buv-bench-") as run_dir:
+        train(cfg, run_dir)
+        with (Path(run_dir) / "metrics.csv").open(newline="") as f:
+            last = list(csv.DictReader(f))[-1]
+    return {"loop updates/s": float(last["perf/updates_per_s"]),
+            "loop frames/s": float(last["perf/frames_per_s"])}
+
+
+LOOP_OVERRIDES = ["logger=none", "logger.progress_bar=false", "eval.enabled=false",
+                  "checkpoint.enabled=false"]
+
+
+def bench_train(algos: list[str], seconds: float, loop_frames: int, sb3_steps: int,
+                fill: int = 20_000, sb3: bool = True, overrides: list[str] = ()) -> list[dict]:
+    """One row per algorithm, every figure measured in this process (see the module docstring);
+    ``overrides`` (Hydra syntax) change ``make train``'s config for every row."""
+    rows = []
+    for algo in algos:
+        cfg = train_config(algo, [*LOOP_OVERRIDES, *overrides])
+        row: dict = {"algo": algo, "batch": cfg.algo.batch_size, "floor": floor_rate(cfg, seconds)}
+        row.update(learner_rows(cfg, seconds, fill))
+        row.update(loop_rates([*LOOP_OVERRIDES, *overrides], algo, loop_frames))
+        row["SB3"] = None
+        if sb3:
+            from buv.bench.sb3 import sb3_update_rate
+
+            row["SB3"] = sb3_update_rate(cfg, sb3_steps)
+        rows.append(row)
+    return rows
+
+
+def _num(v, fmt="{:,.0f}") -> str:
+    return "n/a" if v is None else fmt.format(v)
+
+
+def format_train_rows(rows: list[dict]) -> str:
+    lines = ["| algo | batch | floor upd/s | update upd/s | x floor | sample+update+prio upd/s "
+             "| loop upd/s | loop frames/s | SB3 upd/s | x SB3 |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in rows:
+        x_floor = None if r["floor"] is None else r["update"] / r["floor"]
+        x_sb3 = None if r["SB3"] is None else r["loop updates/s"] / r["SB3"]
+        lines.append(
+            f"| {r['algo']} | {r['batch']} | {_num(r['floor'])} | {_num(r['update'])} | "
+            f"{_num(x_floor, '{:.2f}')} | {_num(r['sample+update+prio'])} | "
+            f"{_num(r['loop updates/s'])} | {_num(r['loop frames/s'])} | {_num(r['SB3'])} | "
+            f"{_num(x_sb3, '{:.2f}')} |")
+    return "\n".join(lines)
+
+
+__all__ = ["bench_train", "format_train_rows", "rate", "train_config"]
