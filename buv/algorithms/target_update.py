@@ -15,6 +15,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+import torch
 from torchrl.objectives import LossModule, SoftUpdate
 
 from buv.algorithms.base import ACTOR, CRITIC
@@ -89,11 +90,26 @@ class PeriodicSoftUpdate(SoftUpdate):
         due = {g for g in ticked if g in self.groups and self.due(g)}
         if not due:
             return
-        for key, param in self._sources.items():
-            if _group(key) in due:
-                self._step(param, self._targets.get(f"target_{key}"))
         for g in due:
+            torch._foreach_lerp_(*self._leaves(g), 1 - self.eps)
             self.num_updates[g] += 1
+
+    def _leaves(self, group: str) -> tuple[list[torch.Tensor], list[torch.Tensor]]:
+        """(targets, sources) of ``group`` as flat tensor lists, for one ``_foreach_lerp_``
+        instead of a TensorDict ``lerp_`` per parameter group. The tensors are the loss module's
+        own (updated in place by the optimizers and ``load_state_dict``), so the lists are built
+        once."""
+        cache = self.__dict__.setdefault("_leaf_cache", {})
+        if group not in cache:
+            dst, src = [], []
+            for key, param in self._sources.items():
+                if _group(key) == group:
+                    target = self._targets.get(f"target_{key}")
+                    keys = list(param.keys(True, True))
+                    src += [param.get(k).data for k in keys]
+                    dst += [target.get(k).data for k in keys]
+            cache[group] = (dst, src)
+        return cache[group]
 
     def state_dict(self) -> dict[str, Any]:
         state = super().state_dict()
