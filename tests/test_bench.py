@@ -44,10 +44,10 @@ def test_bench_train_has_one_row_per_registered_algorithm(capsys):
 
 
 def test_bench_solve_runs_and_censors_the_unsolved(capsys):
-    assert main(["solve", "--seeds", "0", "--frames", "300", "--eval-every", "256", "--no-sb3",
+    assert main(["solve", "--seeds", "0", "--frames", "300", "--eval-every", "256", "--sb3-algos",
                  "--set", "collector.init_frames=256"]) == 0
     rows = _table(capsys.readouterr().out)[2:]
-    assert [r[0] for r in rows] == ["buv (make train default: DDPG + PID + PER)"]
+    assert [r[0] for r in rows] == ["buv (make train default: DDPG + PID + PER)"]  # no SB3 rows
     # 300 frames solve nothing: shown censored, never as a number of frames
     assert rows[0][1:] == ["0/1", ">300 frames", "-"]
 
@@ -76,13 +76,15 @@ def test_ddpg_floor_computes_the_learners_td_error():
     """The floor is the same algorithm: with the learner's weights it gives the same |delta|."""
     from tensordict import TensorDict
 
-    from buv.algorithms import AlgoConfig, Learner, TargetUpdateConfig
+    from buv.algorithms import Learner
     from buv.bench.floor import DDPGFloor
+    from buv.bench.train import LOOP_OVERRIDES, train_config
     from buv.envs import make_env
-    from buv.models import ModelConfig, make_actor, make_critic
+    from buv.models import make_actor, make_critic
 
     torch.manual_seed(0)
-    algo, target, model = AlgoConfig(), TargetUpdateConfig(), ModelConfig()
+    cfg = train_config("ddpg", LOOP_OVERRIDES)
+    algo, target, model = cfg.algo, cfg.target_update, cfg.model
     spec = make_env(1).action_spec
     actor, critic = make_actor("ddpg", model, spec), make_critic("ddpg", model)
     learner = Learner(algo, target, actor, critic, spec)
@@ -104,13 +106,13 @@ def test_ddpg_floor_computes_the_learners_td_error():
 
 @pytest.mark.parametrize("algo", ["ddpg", "td3", "sac"])
 def test_every_floor_update_moves_the_nets_and_returns_priorities(algo):
-    from buv.algorithms import AlgoConfig, TargetUpdateConfig
     from buv.bench.floor import FLOORS, random_batch
-    from buv.models import ModelConfig
+    from buv.bench.train import LOOP_OVERRIDES, train_config
 
     torch.manual_seed(0)
-    model = ModelConfig()
-    floor = FLOORS[algo](AlgoConfig(name=algo), TargetUpdateConfig(), model)
+    cfg = train_config(algo, LOOP_OVERRIDES)
+    model = cfg.model
+    floor = FLOORS[algo](cfg.algo, cfg.target_update, model)
     before = [p.clone() for p in floor.actor.parameters()]
     batch = random_batch(16, model, torch.Generator().manual_seed(0))
     for _ in range(2):  # TD3's actor moves on the second update

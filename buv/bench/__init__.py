@@ -52,7 +52,9 @@ def main(argv: list[str] | None = None) -> int:
                    help="[frames] budget per run (make train's total_frames); unsolved = censored")
     p.add_argument("--eval-every", type=int, default=None,
                    help="[frames] evaluation interval for every method (default: eval.interval_frames)")
-    p.add_argument("--no-sb3", action="store_true", help="skip Stable-Baselines3")
+    p.add_argument("--sb3-algos", nargs="*", default=None, choices=list(ALGORITHMS),
+                   help="SB3 algorithms to compare (default: every registry algorithm SB3 has; "
+                        "none: --sb3-algos)")
     for name, p in sub.choices.items():
         p.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
         if name not in ("env", "gym-vector"):
@@ -90,7 +92,12 @@ def main(argv: list[str] | None = None) -> int:
         from buv.bench.solve import bench_solve, format_solve_rows
 
         _positive(parser, "--frames/--eval-every", [args.frames, args.eval_every])
-        print(format_solve_rows(bench_solve(args.seeds, args.frames, sb3=not args.no_sb3,
+        sb3_algos = args.sb3_algos
+        if sb3_algos is None:
+            from buv.bench.sb3 import sb3_class
+
+            sb3_algos = [a for a in ALGORITHMS if sb3_class(a) is not None]
+        print(format_solve_rows(bench_solve(args.seeds, args.frames, sb3_algos,
                                             eval_every=args.eval_every, overrides=args.set)))
     return 0
 

@@ -173,7 +173,8 @@ class SACFloor:
         return (qs - y).abs().amax(0).detach().squeeze(-1)
 
 
-FLOORS = {"ddpg": DDPGFloor, "td3": TD3Floor, "sac": SACFloor}
+# Keyed by the registry name each floor implements (the class name less "Floor", lower case).
+FLOORS = {cls.__name__.removesuffix("Floor").lower(): cls for cls in (DDPGFloor, TD3Floor, SACFloor)}
 
 
 def random_batch(batch_size: int, model: ModelConfig, generator: torch.Generator

@@ -12,26 +12,32 @@ env step (``train_freq=1, gradient_steps=1``), uniform replay (SB3 has no priori
 
 from __future__ import annotations
 
+import inspect
 import time
 
 import torch
 
-SB3_ALGOS = ("ddpg", "td3", "sac")  # buv algorithms that Stable-Baselines3 also implements
+
+def sb3_class(name: str):
+    """Stable-Baselines3's class for the registry algorithm ``name`` (the same name in upper
+    case), or None when SB3 has none."""
+    import stable_baselines3 as sb3
+
+    return getattr(sb3, name.upper(), None)
 
 
 def sb3_model(cfg, seed: int = 0, learning_starts: int = 100, defaults: bool = False, **kwargs):
     """The SB3 model of ``cfg.algo.name`` on ``buv/Tracking-v0`` with ``cfg``'s env. ``defaults``:
     SB3's own hyper-parameters (only the env is ``cfg``'s). ``kwargs`` override either."""
     import gymnasium as gym
-    import stable_baselines3 as sb3
     from torch import nn
 
     import buv  # noqa: F401  (registers buv/Tracking-v0)
 
     name = cfg.algo.name
-    if name not in SB3_ALGOS:
-        raise ValueError(f"algo.name={name!r} has no Stable-Baselines3 counterpart "
-                         f"(one of {SB3_ALGOS})")
+    cls = sb3_class(name)
+    if cls is None:
+        raise ValueError(f"algo.name={name!r} has no Stable-Baselines3 counterpart")
     env = gym.make("buv/Tracking-v0", cfg=cfg.env)
     a, m = cfg.algo, cfg.model
     args: dict = {"seed": seed, "device": "cpu", "verbose": 0}
@@ -43,20 +49,22 @@ def sb3_model(cfg, seed: int = 0, learning_starts: int = 100, defaults: bool = F
             policy_kwargs={"net_arch": {"pi": list(m.actor_hidden),
                                         "qf": [m.critic_embed, *m.critic_hidden]},
                            "activation_fn": nn.ReLU6})
-        if name == "td3":
+        # The algorithm's own options, where both have them (TD3's delay and smoothing noise,
+        # SAC's temperature): read from the config, matched to SB3's constructor.
+        own = inspect.signature(cls).parameters
+        if "policy_delay" in own and hasattr(a, "policy_delay"):
             args.update(policy_delay=a.policy_delay, target_policy_noise=a.policy_noise,
                         target_noise_clip=a.noise_clip)
-        if name == "sac":
+        if "ent_coef" in own and hasattr(a, "alpha_init"):
             args.update(ent_coef=a.alpha_init if a.fixed_alpha else f"auto_{a.alpha_init}")
     args.update(kwargs)
-    cls = {"ddpg": sb3.DDPG, "td3": sb3.TD3, "sac": sb3.SAC}[name]
     return cls("MlpPolicy", env, **args)
 
 
 def sb3_update_rate(cfg, steps: int) -> float | None:
     """SB3's env steps (= gradient updates) per second after its warm-up, or None when SB3 has no
     such algorithm. One torch thread, as ``buv``."""
-    if cfg.algo.name not in SB3_ALGOS:
+    if sb3_class(cfg.algo.name) is None:
         return None
     torch.set_num_threads(1)
     warm = min(200, steps)
@@ -67,4 +75,4 @@ def sb3_update_rate(cfg, steps: int) -> float | None:
     return steps / (time.perf_counter() - t0)
 
 
-__all__ = ["SB3_ALGOS", "sb3_model", "sb3_update_rate"]
+__all__ = ["sb3_class", "sb3_model", "sb3_update_rate"]

@@ -2,8 +2,8 @@
 target from all four of the paper's starts (``eval/success_rate`` = 1), per method and seed.
 
 ``buv`` is ``make train``'s default run (``buv.train.train``; its evaluation every
-``eval.interval_frames``); Stable-Baselines3's DDPG and TD3 run on ``buv/Tracking-v0`` with SB3's
-defaults and with ``buv``'s settings (``buv.bench.sb3``), evaluated by the same code
+``eval.interval_frames``); Stable-Baselines3's algorithms (``--sb3-algos``; by default every
+registry algorithm that SB3 also has: DDPG, TD3, SAC) run on ``buv/Tracking-v0`` with SB3's defaults and with ``buv``'s settings (``buv.bench.sb3``), evaluated by the same code
 (``buv.training.evaluate.evaluate_policy``) at the same interval, the clock running through the
 evaluations for both. A seed that never holds within the frame budget is censored: shown as
 ``>budget``, never averaged in; the median is reported only when most seeds solved.
@@ -28,8 +28,8 @@ def buv_time_to_solve(seed: int, frames: int, overrides: list[str] = ()) -> tupl
     """(frames, seconds) at ``make train``'s first evaluation with success rate 1, or None."""
     from buv.train import train
 
-    base = train_config("ddpg", [*SOLVE_OVERRIDES, *overrides])
-    cfg = train_config("ddpg", [*SOLVE_OVERRIDES, *overrides, f"seed={seed}",
+    base = train_config(None, [*SOLVE_OVERRIDES, *overrides])
+    cfg = train_config(None, [*SOLVE_OVERRIDES, *overrides, f"seed={seed}",
                                 f"total_frames={frames}",
                                 f"logger.interval_frames={base.eval.interval_frames}"])
     with tempfile.TemporaryDirectory(prefix="buv-solve-") as run_dir:
@@ -99,18 +99,19 @@ def summarize(results: list[tuple[float, float] | None], budget: int) -> dict[st
     return {"solved": f"{k}/{n}", "frames": col(0, "{:,.0f}"), "seconds": col(1, "{:.0f}")}
 
 
-def bench_solve(seeds: list[int], frames: int, sb3: bool = True, eval_every: int | None = None,
-                overrides: list[str] = ()) -> list[dict]:
-    """One row per method; ``eval_every`` [frames] overrides ``eval.interval_frames`` for all,
-    ``overrides`` (Hydra syntax) change the config of every method (SB3: its env and eval)."""
+def bench_solve(seeds: list[int], frames: int, sb3_algos: list[str] = (),
+                eval_every: int | None = None, overrides: list[str] = ()) -> list[dict]:
+    """One row for ``make train``'s default and two per SB3 algorithm in ``sb3_algos``;
+    ``eval_every`` [frames] overrides ``eval.interval_frames`` for all, ``overrides`` (Hydra
+    syntax) change the config of every method (SB3: its env and eval)."""
     extra = [*overrides, *([] if eval_every is None else [f"eval.interval_frames={eval_every}"])]
-    rows = [{"method": "buv (make train default: DDPG + PID + PER)",
+    default = train_config(None, SOLVE_OVERRIDES).algo.name
+    rows = [{"method": f"buv (make train default: {default.upper()} + PID + PER)",
              **summarize([buv_time_to_solve(s, frames, extra) for s in seeds], frames)}]
-    if sb3:
-        for algo in ("ddpg", "td3"):
-            for defaults, label in ((True, "SB3 defaults"), (False, "buv's nets/batch/gamma/lr")):
-                res = [sb3_time_to_solve(algo, s, frames, defaults, extra) for s in seeds]
-                rows.append({"method": f"SB3 {algo.upper()} ({label})", **summarize(res, frames)})
+    for algo in sb3_algos:
+        for defaults, label in ((True, "SB3 defaults"), (False, "buv's nets/batch/gamma/lr")):
+            res = [sb3_time_to_solve(algo, s, frames, defaults, extra) for s in seeds]
+            rows.append({"method": f"SB3 {algo.upper()} ({label})", **summarize(res, frames)})
     return rows
 
 

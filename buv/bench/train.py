@@ -30,8 +30,9 @@ from tensordict import TensorDict
 CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
 
 
-def train_config(algo: str, overrides: list[str] = ()):
-    """``make train``'s config for ``algo`` (Hydra composition of ``conf/``), plus ``overrides``."""
+def train_config(algo: str | None, overrides: list[str] = ()):
+    """``make train``'s config for ``algo`` (None: its default algorithm), composed by Hydra from
+    ``conf/``, plus ``overrides``."""
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
@@ -39,7 +40,8 @@ def train_config(algo: str, overrides: list[str] = ()):
 
     GlobalHydra.instance().clear()
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=[f"algo={algo}", *overrides])
+        algo_override = [] if algo is None else [f"algo={algo}"]
+        cfg = compose(config_name="config", overrides=[*algo_override, *overrides])
     return load_config(cfg)
 
 
