@@ -32,6 +32,9 @@ def test_bench_env_prints_the_table_with_ratios():
 
 def test_bench_train_has_one_row_per_registered_algorithm(capsys):
     pytest.importorskip("stable_baselines3")
+    from buv.bench.floor import FLOORS
+    from buv.bench.sb3 import sb3_class
+
     assert main(["train", "--seconds", "0.01", "--loop-frames", "256", "--sb3-steps", "5",
                  "--set", "collector.init_frames=256"]) == 0
     table = _table(capsys.readouterr().out)
@@ -39,8 +42,12 @@ def test_bench_train_has_one_row_per_registered_algorithm(capsys):
     rows = table[2:]
     assert [r[0] for r in rows] == list(ALGORITHMS)
     for r in rows:
-        nums = [float(c.replace(",", "")) for c in r[2:]]
-        assert all(v > 0 for v in nums), r  # every column measured, x floor and x SB3 included
+        cols = dict(zip(table[0], r, strict=True))
+        measured = ["update upd/s", "sample+update+prio upd/s", "loop upd/s", "loop frames/s"]
+        measured += ["floor upd/s", "x floor"] if r[0] in FLOORS else []
+        measured += ["SB3 upd/s", "x SB3"] if sb3_class(r[0]) is not None else []
+        assert all(float(cols[c].replace(",", "")) > 0 for c in measured), r
+        assert all(cols[c] == "n/a" for c in cols if c not in measured and c not in ("algo", "batch"))
 
 
 def test_bench_solve_runs_and_censors_the_unsolved(capsys):
@@ -76,17 +83,17 @@ def test_ddpg_floor_computes_the_learners_td_error():
     """The floor is the same algorithm: with the learner's weights it gives the same |delta|."""
     from tensordict import TensorDict
 
-    from buv.algorithms import Learner
+    from buv.algorithms import Learner, get_algorithm
     from buv.bench.floor import DDPGFloor
     from buv.bench.train import LOOP_OVERRIDES, train_config
     from buv.envs import make_env
-    from buv.models import make_actor, make_critic
 
     torch.manual_seed(0)
     cfg = train_config("ddpg", LOOP_OVERRIDES)
     algo, target, model = cfg.algo, cfg.target_update, cfg.model
     spec = make_env(1).action_spec
-    actor, critic = make_actor("ddpg", model, spec), make_critic("ddpg", model)
+    entry = get_algorithm("ddpg")
+    actor, critic = entry.make_actor(model, spec), entry.make_critic(model)
     learner = Learner(algo, target, actor, critic, spec)
     floor = DDPGFloor(algo, target, model)
     floor.actor.load_state_dict(actor.module.state_dict())

@@ -30,13 +30,13 @@ def test_env_rollout_with_partial_resets_stays_on_the_gpu():
 def test_learner_update_and_priorities_on_the_gpu():
     from buv.algorithms import Learner
     from buv.bench.train import LOOP_OVERRIDES, filled_buffer, train_config
-    from buv.models import make_actor, make_critic
 
     for algo in buv.algorithms.ALGORITHMS:
         cfg = train_config(algo, [*LOOP_OVERRIDES, "device=cuda", "replay.size=2000"])
         spec = buv.make_env(1, cfg=cfg.env, device="cuda").action_spec
-        learner = Learner(cfg.algo, cfg.target_update, make_actor(algo, cfg.model, spec, "cuda"),
-                          make_critic(algo, cfg.model, "cuda"), spec)
+        entry = buv.algorithms.get_algorithm(algo)
+        learner = Learner(cfg.algo, cfg.target_update, entry.make_actor(cfg.model, spec, "cuda"),
+                          entry.make_critic(cfg.model, "cuda"), spec)
         rb = filled_buffer(cfg, 1000, torch.Generator().manual_seed(0))
         sample = rb.sample()
         metrics = learner.update(sample)

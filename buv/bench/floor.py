@@ -141,7 +141,7 @@ class SACFloor:
         self.opt_alpha = _adam([self.log_alpha], algo.alpha_lr)
         self.t_critic = _Targets(list(self.critics), target.tau, target.fq)
         self.scale_bias = math.log(math.expm1(1.0))  # softplus(0 + bias) = 1
-        self.scale_lb = model.sac_scale_lb
+        self.scale_lb = model.scale_lb
 
     def _sample(self, actor_params, obs) -> tuple[torch.Tensor, torch.Tensor]:
         out = self.actor(obs) if actor_params is None else functional_call(self.actor, actor_params, (obs,))

@@ -81,14 +81,14 @@ def filled_buffer(cfg, n: int, generator: torch.Generator):
 
 def learner_rows(cfg, seconds: float, fill: int) -> dict[str, float]:
     """``update`` and ``sample+update+prio`` rates of ``buv``'s ``Learner`` for ``cfg``."""
-    from buv.algorithms import Learner
+    from buv.algorithms import Learner, get_algorithm
     from buv.envs import make_env
-    from buv.models import make_actor, make_critic
 
     torch.manual_seed(0)
     spec = make_env(1, cfg=cfg.env).action_spec
-    actor = make_actor(cfg.algo.name, cfg.model, spec, cfg.device)
-    critic = make_critic(cfg.algo.name, cfg.model, cfg.device)
+    entry = get_algorithm(cfg.algo.name)
+    actor = entry.make_actor(cfg.model, spec, cfg.device)
+    critic = entry.make_critic(cfg.model, cfg.device)
     learner = Learner(cfg.algo, cfg.target_update, actor, critic, spec,
                       aux_weight=cfg.supervision.aux_weight)
     rb = filled_buffer(cfg, fill, torch.Generator().manual_seed(0))
