@@ -98,9 +98,11 @@ class CheckpointConfig:
 
     enabled: bool = True  # write checkpoints
     interval_frames: int = 20_000  # [frames] write last.pt about every this many frames (and at the end)
+    interval_seconds: float = 120.0  # [s] also write last.pt when this much wall-clock time has passed since the last one
 
     def validate(self, prefix: str = "checkpoint") -> None:
         integer(join(prefix, "interval_frames"), self.interval_frames, 1)
+        positive(join(prefix, "interval_seconds"), self.interval_seconds, unit="[s]")
 
 
 @dataclass
@@ -136,6 +138,12 @@ class TrainConfig:
         return self.supervision.enabled or self.init_policy == "pid"
 
     @property
+    def first_update_frames(self) -> int:
+        """The frame count (a whole number of batches) after which the first update runs."""
+        fpb = self.collector.frames_per_batch
+        return fpb * max(self.collector.init_frames // fpb + 1, -(-self.algo.batch_size // fpb))
+
+    @property
     def updates_per_batch(self) -> int:
         return max(1, round(self.collector.utd_ratio * self.collector.frames_per_batch))
 
@@ -153,6 +161,15 @@ class TrainConfig:
         fpb = self.collector.frames_per_batch
         check("collector.frames_per_batch", fpb, fpb % self.num_envs == 0,
               f"a multiple of num_envs={self.num_envs}")
+        check("replay.size", self.replay.size, self.replay.size >= self.algo.batch_size,
+              f">= algo.batch_size={self.algo.batch_size} (a batch is drawn from the buffer)")
+        first = self.first_update_frames
+        collected = -(-self.total_frames // fpb) * fpb
+        check("total_frames", self.total_frames, collected >= first,
+              f">= {first - fpb + 1}: the first gradient update comes after the batch that ends "
+              f"at {first} frames (more than collector.init_frames={self.collector.init_frames} "
+              f"and at least algo.batch_size={self.algo.batch_size} transitions, in batches of "
+              f"collector.frames_per_batch={fpb})")
 
 
 # --- loading ------------------------------------------------------------------------------------

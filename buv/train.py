@@ -11,33 +11,47 @@ with or without the PID supervisor) on the batched BUV env, configured by Hydra
 Outputs, in Hydra's run dir: ``.hydra/``, ``train.log``, ``metrics.csv``, ``checkpoints/last.pt``
 and ``best.pt`` (the policy with the best evaluation so far), ``wandb/`` (offline unless
 ``logger.mode=online``).
+
+Faults: Ctrl-C (SIGINT) or SIGTERM (Slurm's warning before a kill) writes ``last.pt`` and exits
+with 130 / 143; ``last.pt`` is also written every ``checkpoint.interval_frames`` frames and every
+``checkpoint.interval_seconds``, so a SIGKILL loses at most that much. ``resume=<run dir or .pt>``
+continues exactly where the checkpoint stopped (same numbers as an uninterrupted run on CPU),
+dropping the rows of ``metrics.csv`` logged after it. A run dir is locked while a run uses it.
 """
 
 from __future__ import annotations
 
 import logging
+import signal
 import sys
 import time
-from functools import partial
 from pathlib import Path
 
+import numpy as np
 import torch
 
 from buv.algorithms import Learner, get_algorithm
 from buv.config import ConfigError, TrainConfig, load_config, to_container
 from buv.control import make_pid
+from buv.envs.tracking import NonFiniteStateError
 from buv.policy import make_exploration_policy
 from buv.replay import make_replay_buffer
+from buv.seeding import RunSeeds
 from buv.training.checkpoint import (
     BEST,
     LAST,
+    NONFINITE,
     CheckpointError,
+    load_checkpoint,
     restore_training_state,
+    resume_state,
+    run_dir_of,
     save_training_state,
 )
 from buv.training.collect import WarmupPolicy, make_collector, make_train_env
 from buv.training.evaluate import evaluate_pid, evaluate_policy, summary
-from buv.training.logging import MetricWindow, make_logger, run_name
+from buv.training.logging import MetricsCSV, MetricWindow, make_logger, run_name
+from buv.training.rundir import RunDirBusy, RunDirLock, check_fresh_run_dir, check_resume_config
 
 log = logging.getLogger("buv.train")
 
@@ -48,11 +62,53 @@ REPLAY_KEYS = ["observation", "action", "supervised", "pid_action",
                ("next", "terminated"), ("next", "truncated")]
 
 
-def train(cfg: TrainConfig, run_dir: str | Path) -> dict[str, float]:
-    """Run Algorithm 1 as ``cfg`` says, writing into ``run_dir``; returns the last evaluation."""
+class Interrupted(Exception):
+    """SIGINT / SIGTERM stopped the run after a final checkpoint."""
+
+    def __init__(self, signum: int, message: str):
+        super().__init__(message)
+        self.exit_code = 128 + signum  # the shell's convention: 130 for SIGINT, 143 for SIGTERM
+
+
+class TrainingDiverged(FloatingPointError):
+    """A loss or a parameter became NaN/inf; a diagnostic checkpoint was written."""
+
+
+class _StopRequest:
+    """SIGINT/SIGTERM set ``signum``; the loop stops after the batch in hand, saving last.pt. A
+    second signal while stopping aborts at once (the default behaviour)."""
+
+    def __init__(self):
+        self.signum: int | None = None
+        self._old = {}
+
+    def _handle(self, signum, frame):
+        if self.signum is not None:
+            signal.signal(signum, signal.SIG_DFL)
+            raise KeyboardInterrupt
+        self.signum = signum
+
+    def __enter__(self):
+        for s in (signal.SIGINT, signal.SIGTERM):
+            try:
+                self._old[s] = signal.signal(s, self._handle)
+            except ValueError:  # not the main thread (a launcher's worker): leave signals alone
+                pass
+        return self
+
+    def __exit__(self, *exc):
+        for s, h in self._old.items():
+            signal.signal(s, h)
+
+
+def train(cfg: TrainConfig, run_dir: str | Path, checkpoint: dict | None = None) -> dict[str, float]:
+    """Run Algorithm 1 as ``cfg`` says, writing into ``run_dir``; returns the last evaluation.
+    ``checkpoint`` (``load_checkpoint``'s result) continues that run exactly."""
     torch.set_num_threads(cfg.num_threads)
-    torch.manual_seed(cfg.seed)
-    run_dir, eval_seed = Path(run_dir), cfg.seed + 10_000
+    seeds = RunSeeds(cfg.seed)
+    torch.manual_seed(seeds.seed("torch"))  # network initialisation, SAC's and TD3's sampling
+    np.random.seed(seeds.seed("numpy") % 2**32)  # for any library path that still reads it
+    run_dir, eval_seed = Path(run_dir), seeds.seed("eval")
     pid = make_pid(cfg.pid, cfg.env.sim, cfg.env.task) if cfg.needs_pid else None
     env = make_train_env(cfg.num_envs, cfg.env, pid, cfg.device, seed=cfg.seed)
     algorithm = get_algorithm(cfg.algo.name)
@@ -60,67 +116,106 @@ def train(cfg: TrainConfig, run_dir: str | Path) -> dict[str, float]:
     critic = algorithm.make_critic(cfg.model, cfg.device)
     policy, schedules = make_exploration_policy(actor, cfg.exploration, cfg.supervision, pid,
                                                 seed=cfg.seed)
-    behaviour = WarmupPolicy(policy, cfg.init_policy)
+    behaviour = WarmupPolicy(policy, cfg.init_policy,
+                             generator=seeds.torch_generator("warmup", cfg.device))
     learner = Learner(cfg.algo, cfg.target_update, actor, critic, env.action_spec,
                       aux_weight=cfg.supervision.aux_weight)
-    rb = make_replay_buffer(cfg.replay, cfg.algo.batch_size, cfg.device)
-    save = partial(save_training_state, actor=actor, learner=learner, schedules=schedules, env=env,
-                   algo=cfg.algo.name, config=to_container(cfg))  # config: buv.load_policy rebuilds from it
-    counters = {"frames": 0, "episodes": 0, "wall_time": 0.0, "best_score": None,
-                "run_name": run_name(default_name(cfg), to_container(cfg), run_dir)}
-    if cfg.resume:  # the saved run name (and wandb id) wins: a resumed run logs to the same run
-        counters.update(restore_training_state(cfg.resume, learner=learner, schedules=schedules,
-                                               rb=rb, env=env))
-        log.info("resumed from %s at %d frames", cfg.resume, counters["frames"])
+    rb = make_replay_buffer(cfg.replay, cfg.algo.batch_size, cfg.device,
+                            generator=seeds.torch_generator("replay"))
     collector = make_collector(env, behaviour, cfg.collector.frames_per_batch, -1, cfg.device)
-    logger = make_logger(cfg.logger, run_dir, counters["run_name"], to_container(cfg),
-                         cfg.total_frames, counters["frames"])
+    window = MetricWindow()
     pid_stats = None
     if cfg.eval.enabled and cfg.eval.pid_baseline:
         pid_stats = evaluate_pid(cfg.pid, cfg.env, cfg.eval.hold_min, cfg.device, eval_seed)
-        logger.log(pid_stats.metrics(prefix="pid/"), step=0)
+    counters = {"frames": 0, "episodes": 0, "wall_time": 0.0, "best_score": None,
+                "run_name": run_name(default_name(cfg), to_container(cfg), run_dir)}
+    if checkpoint is not None:  # last: building the above drew random numbers
+        counters.update(restore_training_state(checkpoint, learner=learner, schedules=schedules,
+                                               rb=rb, env=env, collector=collector,
+                                               window=window, warmup=behaviour))
+        dropped = MetricsCSV(run_dir / "metrics.csv").truncate_after(counters["frames"])
+        log.info("resumed from %s at %d frames%s", checkpoint["path"], counters["frames"],
+                 f" (dropped {dropped} metrics.csv rows logged after it)" if dropped else "")
+    logger = make_logger(cfg.logger, run_dir, counters["run_name"], to_container(cfg),
+                         cfg.total_frames, counters["frames"])
+    if pid_stats is not None:
+        if checkpoint is None:
+            logger.log(pid_stats.metrics(prefix="pid/"), step=0)
         log.info("PID baseline: %s", summary(pid_stats))
 
-    frames, stats, metrics, window = counters["frames"], None, {}, MetricWindow()
+    def save(name: str, **extra):
+        return save_training_state(
+            run_dir / "checkpoints" / name, actor=actor, learner=learner, schedules=schedules,
+            counters=counters, algo=cfg.algo.name, config=to_container(cfg), **extra)
+
+    def save_last():
+        return save(LAST, eval=metrics, resume=resume_state(
+            rb=rb, env=env, collector=collector, window=window, warmup=behaviour))
+
+    frames, stats, metrics = counters["frames"], None, {}
     next_eval, next_ckpt, next_log = (_next(frames, k) for k in (
         cfg.eval.interval_frames, cfg.checkpoint.interval_frames, cfg.logger.interval_frames))
-    start = time.perf_counter() - counters["wall_time"]
+    start, saved_at = time.perf_counter() - counters["wall_time"], time.monotonic()
     behaviour.active = frames < cfg.collector.init_frames
-    for batch in (collector if frames < cfg.total_frames else ()):     # Algorithm 1, lines 6-15
-        frames += batch.numel()
-        rb.extend(batch.select(*REPLAY_KEYS, strict=False).reshape(-1))  # D <- D u {(s, a, r, s')}
-        window.add_batch(batch, cfg.eval.hold_min)
-        if frames > cfg.collector.init_frames and len(rb) >= cfg.algo.batch_size:
-            for _ in range(cfg.updates_per_batch):                      # lines 16-29
-                sample = rb.sample()                                    # T transitions (eq. 16)
-                window.add_update(learner.update(sample), sample)       # eqs. 13-15, 19
-                rb.update_tensordict_priority(sample)                   # e_t <- |delta_t| (PER)
-        episodes = batch["next", "done"].sum()
-        schedules.advance(batch.numel(), episodes)                      # PRO_t (eq. 18), c_t (eq. 20)
-        behaviour.active = frames < cfg.collector.init_frames
-        counters.update(frames=frames, episodes=counters["episodes"] + int(episodes),
-                        wall_time=time.perf_counter() - start)
-        done = frames >= cfg.total_frames
-        if cfg.eval.enabled and (frames >= next_eval or done):         # the deterministic policy
-            stats, metrics = evaluate_policy(cfg.env, actor, cfg.eval.hold_min, cfg.device,
-                                             eval_seed, baseline=pid_stats)
-            logger.log(metrics, step=frames)
-            log.info("eval @ %d frames (%.0f s): %s", frames, counters["wall_time"], summary(stats))
-            if counters["best_score"] is None or stats.score() > tuple(counters["best_score"]):
-                counters["best_score"] = list(stats.score())
-                save(run_dir / "checkpoints" / BEST, counters=counters, eval=metrics)
-            next_eval = _next(frames, cfg.eval.interval_frames)
-        if frames >= next_log or done:
-            logger.log(window.flush(schedules, counters, learner.num_updates), step=frames)
-            next_log = _next(frames, cfg.logger.interval_frames)
-        if cfg.checkpoint.enabled and (frames >= next_ckpt or done):
-            save(run_dir / "checkpoints" / LAST, counters=counters, eval=metrics, rb=rb)
-            next_ckpt = _next(frames, cfg.checkpoint.interval_frames)
-        logger.progress(frames, **window.postfix)
-        if done:
-            break
-    collector.shutdown()
-    logger.close()
+    try:
+        with _StopRequest() as stop:
+            for batch in (collector if frames < cfg.total_frames else ()):  # Algorithm 1, 6-15
+                frames += batch.numel()
+                rb.extend(batch.select(*REPLAY_KEYS, strict=False).reshape(-1))  # D <- D u {(s,a,r,s')}
+                window.add_batch(batch, cfg.eval.hold_min)
+                if frames > cfg.collector.init_frames and len(rb) >= cfg.algo.batch_size:
+                    for _ in range(cfg.updates_per_batch):                      # lines 16-29
+                        sample = rb.sample()                                    # T transitions (eq. 16)
+                        out = learner.update(sample)                            # eqs. 13-15, 19
+                        window.add_update(out, sample)
+                        rb.update_tensordict_priority(sample)                   # e_t <- |delta_t| (PER)
+                    bad = _non_finite(learner, out)  # one host sync per batch
+                    if bad:
+                        counters.update(frames=frames, wall_time=time.perf_counter() - start)
+                        path = save(NONFINITE, sample=sample.to_dict())
+                        raise TrainingDiverged(
+                            f"training diverged at {frames} frames (update {learner.num_updates}): "
+                            f"{', '.join(bad)} became NaN/inf; a diagnostic checkpoint with the "
+                            f"last batch is in {path}. Lower algo.actor_lr / algo.critic_lr, set "
+                            "algo.max_grad_norm, or check the reward scale (env.reward.*)")
+                episodes = batch["next", "done"].sum()
+                schedules.advance(batch.numel(), episodes)                      # PRO_t (eq. 18), c_t (eq. 20)
+                behaviour.active = frames < cfg.collector.init_frames
+                counters.update(frames=frames, episodes=counters["episodes"] + int(episodes),
+                                wall_time=time.perf_counter() - start)
+                done = frames >= cfg.total_frames
+                if cfg.eval.enabled and (frames >= next_eval or done):         # the deterministic policy
+                    stats, metrics = evaluate_policy(cfg.env, actor, cfg.eval.hold_min, cfg.device,
+                                                     eval_seed, baseline=pid_stats)
+                    logger.log(metrics, step=frames)
+                    log.info("eval @ %d frames (%.0f s): %s", frames, counters["wall_time"],
+                             summary(stats))
+                    if counters["best_score"] is None or stats.score() > tuple(counters["best_score"]):
+                        counters["best_score"] = list(stats.score())
+                        save(BEST, eval=metrics)
+                    next_eval = _next(frames, cfg.eval.interval_frames)
+                if frames >= next_log or done:
+                    logger.log(window.flush(schedules, counters, learner.num_updates), step=frames)
+                    next_log = _next(frames, cfg.logger.interval_frames)
+                due = (frames >= next_ckpt or done or stop.signum is not None
+                       or time.monotonic() - saved_at >= cfg.checkpoint.interval_seconds)
+                if cfg.checkpoint.enabled and due:
+                    save_last()
+                    saved_at = time.monotonic()
+                    next_ckpt = _next(frames, cfg.checkpoint.interval_frames)
+                logger.progress(frames, **window.postfix)
+                if stop.signum is not None:
+                    name = signal.Signals(stop.signum).name
+                    where = (f"saved {run_dir / 'checkpoints' / LAST}; continue with: python -m "
+                             f"buv.train resume={run_dir}" if cfg.checkpoint.enabled else
+                             "nothing saved (checkpoint.enabled=false)")
+                    raise Interrupted(stop.signum, f"interrupted by {name} at {frames} frames: "
+                                                   f"{where}")
+                if done:
+                    break
+    finally:
+        collector.shutdown()
+        logger.close()
     log.info("done: %d frames, %d updates in %.0f s; final eval %s", frames, learner.num_updates,
              counters["wall_time"], summary(stats))
     return metrics
@@ -131,6 +226,20 @@ def _next(frames: int, interval: int) -> int:
     return (frames // interval + 1) * interval
 
 
+def _non_finite(learner: Learner, metrics) -> list[str]:
+    """Names of the infinite losses (of the last update) and of the non-finite parameters: one
+    stacked check, one host sync. A NaN loss is not flagged by itself (a term not run yet, e.g.
+    a delayed actor's, reads NaN by design); a real one reaches the parameters in that update."""
+    losses = [(k, v) for k, v in metrics.items() if str(k).startswith("loss")]
+    params = list(learner.loss_module.named_parameters())
+    flags = torch.stack([~torch.isinf(v).any() for _, v in losses]
+                        + [torch.isfinite(p).all() for _, p in params])
+    if bool(flags.all()):
+        return []
+    names = [k for k, _ in losses] + [f"parameter {k}" for k, _ in params]
+    return [n for n, ok in zip(names, flags.tolist(), strict=True) if not ok][:6]
+
+
 def default_name(cfg: TrainConfig) -> str:
     if cfg.logger.name:
         return cfg.logger.name
@@ -139,21 +248,69 @@ def default_name(cfg: TrainConfig) -> str:
 
 
 # --- entry point ---------------------------------------------------------------------------------
+_WRITE_HYDRA_FILES = False  # set by __main__: Hydra is told not to write .hydra/, main() does
+
+
 def _resume_argv(argv: list[str]) -> list[str]:
-    """``resume=<run dir>``: re-apply that run's overrides (``.hydra/overrides.yaml``) before the
-    new ones and write into the same run dir, so the run continues where it stopped."""
+    """``resume=<run dir or .pt in its checkpoints/>``: re-apply that run's overrides
+    (``.hydra/overrides.yaml``) before the new ones and write into the same run dir, so the run
+    continues where it stopped."""
     res = [a for a in argv if a.startswith("resume=")]
     if not res or "-m" in argv or "--multirun" in argv:
         return argv
-    run_dir = Path(res[-1].split("=", 1)[1]).expanduser()
+    run_dir = run_dir_of(res[-1].split("=", 1)[1])
     saved = run_dir / ".hydra" / "overrides.yaml"
-    if not run_dir.is_dir() or not saved.is_file():
-        return argv  # a .pt file, or not a run dir: the loop reports it
+    if not saved.is_file():
+        return argv  # not a run dir: the loader reports it
     import yaml
 
     old = [o for o in (yaml.safe_load(saved.read_text()) or []) if not o.startswith("resume=")]
     extra = [] if any(a.startswith("hydra.run.dir=") for a in argv) else [f"hydra.run.dir={run_dir}"]
     return [*old, *argv, *extra]
+
+
+def _write_hydra_files(run_dir: Path, cfg) -> None:
+    """What Hydra writes into ``<run>/.hydra`` (config, hydra, overrides), written only once the
+    run is known to start (a refused resume leaves the run's files as they were)."""
+    from hydra.core.hydra_config import HydraConfig
+    from omegaconf import OmegaConf
+
+    hc = HydraConfig.get()
+    out = run_dir / ".hydra"
+    out.mkdir(parents=True, exist_ok=True)
+    for name, node in (("config.yaml", cfg), ("hydra.yaml", OmegaConf.create({"hydra": hc})),
+                       ("overrides.yaml", hc.overrides.task)):
+        (out / name).write_text(OmegaConf.to_yaml(node), encoding="utf-8")
+
+
+def _fail(message: str, code: int = 1):
+    """Print ``message`` once (stderr), keep it in train.log, exit with ``code``."""
+    record = log.makeRecord(log.name, logging.ERROR, __file__, 0, message, None, None)
+    for h in logging.getLogger().handlers:
+        if isinstance(h, logging.FileHandler):
+            h.handle(record)
+    print(message, file=sys.stderr, flush=True)
+    raise SystemExit(code)
+
+
+def run(cfg, run_dir: Path) -> dict[str, float]:
+    """Validate, lock the run dir, check a resume against its checkpoint, then train."""
+    config = load_config(cfg)
+    with RunDirLock(run_dir):
+        checkpoint = None
+        if config.resume:
+            checkpoint = load_checkpoint(config.resume)
+            check_resume_config(checkpoint, config, to_container(config))
+        else:
+            check_fresh_run_dir(run_dir)
+        if _WRITE_HYDRA_FILES:
+            _write_hydra_files(run_dir, cfg)
+        fpb = config.collector.frames_per_batch
+        if config.total_frames % fpb:
+            log.info("total_frames=%d is not a multiple of collector.frames_per_batch=%d: the "
+                     "run collects %d frames (whole batches)", config.total_frames, fpb,
+                     -(-config.total_frames // fpb) * fpb)
+        return train(config, run_dir, checkpoint)
 
 
 def _hydra_main():
@@ -165,11 +322,13 @@ def _hydra_main():
     def main(cfg: DictConfig) -> float:
         torch.set_num_threads(int(cfg.get("num_threads", 1)))
         try:
-            config = load_config(cfg)
-            result = train(config, HydraConfig.get().runtime.output_dir)
-        except (ConfigError, CheckpointError) as err:
-            log.error("%s", err)
-            raise SystemExit(f"error: {err}") from None
+            result = run(cfg, Path(HydraConfig.get().runtime.output_dir))
+        except (ConfigError, CheckpointError, RunDirBusy) as err:
+            _fail(f"error: {err}", 2)
+        except (TrainingDiverged, NonFiniteStateError) as err:
+            _fail(f"error: {err}", 1)
+        except Interrupted as stop:
+            _fail(str(stop), stop.exit_code)
         return result.get("eval/success_rate", float("nan"))
 
     return main
@@ -177,4 +336,8 @@ def _hydra_main():
 
 if __name__ == "__main__":
     sys.argv = [sys.argv[0], *_resume_argv(sys.argv[1:])]
+    if not any(a in ("-m", "--multirun") for a in sys.argv[1:]) and not any(
+            a.startswith("hydra.output_subdir=") for a in sys.argv[1:]):
+        sys.argv.append("hydra.output_subdir=null")
+        _WRITE_HYDRA_FILES = True
     _hydra_main()()

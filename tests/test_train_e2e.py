@@ -55,7 +55,7 @@ def assert_complete_run_dir(run_dir: Path, frames: int) -> dict:
     rows = metrics(run_dir)
     evals = [r for r in rows if r.get("eval/success_rate")]
     assert evals and all(0.0 <= float(r["eval/success_rate"]) <= 1.0 for r in evals)
-    train_rows = [r for r in rows if r.get("perf/frames_per_s")]
+    train_rows = [r for r in rows if r.get("perf/fps")]
     assert train_rows and float(train_rows[-1]["perf/updates"]) > 0
     assert {"train/supervised_fraction", "schedule/pro_t", "schedule/noise_std",
             "loss/loss_critic", "priority/td_error_max"} <= set(rows[0])

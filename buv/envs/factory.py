@@ -13,6 +13,7 @@ from torchrl.envs import Compose, RewardSum, Transform, TransformedEnv
 
 from buv.envs.task import TaskConfig
 from buv.envs.tracking import BUVTrackingEnv
+from buv.seeding import RunSeeds
 from buv.sim.params import SimConfig
 from buv.transforms import (
     ControlDisturbance,
@@ -95,23 +96,27 @@ def env_config(cfg: EnvConfig | Mapping | DictConfig | None = None, **overrides)
     return out
 
 
+def _stream(seed: int | None, name: str) -> int | None:
+    return None if seed is None else RunSeeds(int(seed)).seed(name)
+
+
 def mdp_transforms(cfg: EnvConfig, seed: int | None = None) -> list[Transform]:
     """The transforms of the paper's MDP, in the order they must run (see each docstring):
     reward on the true state, then the state disturbance, then the observation; on the action
-    side the shaping acts first, then the control disturbance, then pushes."""
+    side the shaping acts first, then the control disturbance, then pushes. Each disturbance
+    draws from its own stream of ``seed`` (``buv.seeding``; its ``stream`` attribute names it)."""
     task = cfg.task
     p_c, tol = task.workspace_center, task.tolerance
-    base = 0 if seed is None else int(seed)
     d = cfg.disturbance
     ts: list[Transform] = [TrackingReward(p_c, cfg.reward), TrackingMetrics()]
     if d.state.enabled:
-        ts.append(StateDisturbance(d.state, seed=base + 1))
+        ts.append(StateDisturbance(d.state, seed=_stream(seed, StateDisturbance.stream)))
     ts.append(TrackingState(p_c, tol, cfg.observation))
     if d.push.enabled:
-        ts.append(RandomPush(d.push, seed=base + 3))
+        ts.append(RandomPush(d.push, seed=_stream(seed, RandomPush.stream)))
     # Inverse (action) transforms run from the end of the list to its start.
     if d.control.enabled:
-        ts.append(ControlDisturbance(d.control, seed=base + 2))
+        ts.append(ControlDisturbance(d.control, seed=_stream(seed, ControlDisturbance.stream)))
     if cfg.shaping.gompertz:
         ts.append(GompertzShaping(cfg.shaping))
     ts.append(RewardSum(in_keys=["reward"], out_keys=["episode_reward"]))
@@ -168,9 +173,22 @@ def make_env(num_envs: int = 1, *, cfg: EnvConfig | Mapping | DictConfig | None 
 
     ``make_env(16, task={"target": {"kind": "line"}}, shaping={"gompertz": True}, seed=0)``.
     Extra ``transforms`` (e.g. the PID's state primer) are appended after the MDP ones.
+    ``seed`` is the root of the env's random streams (``buv.seeding``): the plant's ("env") and
+    one per disturbance; None leaves them to torch's global generator.
     """
     ec = env_config(cfg, **overrides)
-    base = BUVTrackingEnv(ec.sim, ec.task, num_envs=num_envs, device=device, seed=seed)
+    base = BUVTrackingEnv(ec.sim, ec.task, num_envs=num_envs, device=device,
+                          seed=_stream(seed, "env"))
     env = TrackingEnv(base, Compose(*mdp_transforms(ec, seed), *transforms))
     env.env_config = ec
     return env
+
+
+def seed_env(env: TransformedEnv, seed: int) -> None:
+    """Re-seed every random stream of a ``make_env`` env from ``seed``, as ``make_env(seed=seed)``
+    does: the plant's and each disturbance's (``TransformedEnv.set_seed`` reaches only the base
+    env). The next reset then replays the episodes of a fresh ``make_env(seed=seed)``."""
+    env.base_env.set_seed(_stream(seed, "env"), static_seed=True)
+    for t in env.transform:
+        if getattr(t, "stream", None):
+            t.clock.generator.manual_seed(_stream(seed, t.stream))

@@ -16,7 +16,7 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 
-from buv.envs.factory import make_env
+from buv.envs.factory import make_env, seed_env
 from buv.envs.render import render_scene, scene_of
 
 INFO_KEYS = ("vehicle_pose", "vehicle_velocity", "target_body", "fin_command", "in_view",
@@ -48,9 +48,9 @@ class BUVTrackingGymEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         if seed is not None:
-            self._env.set_seed(int(seed))
+            seed_env(self._env, int(seed))
         elif self._td is None:
-            self._env.set_seed(int(self.np_random.integers(2**31)))
+            seed_env(self._env, int(self.np_random.integers(2**31)))
         self._td = self._env.reset()
         if self.render_mode == "human":
             self.render()

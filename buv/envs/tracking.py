@@ -5,8 +5,10 @@ reward eq. 7) is built on top by the transforms in ``buv.transforms`` -- see ``b
 Its own ``reward`` is always 0 (TorchRL requires one); use ``TrackingReward``.
 
 Actions are the two fin frequencies in [-1, 1] (sign = wave direction). Values outside are
-clipped; an action of the wrong shape or with NaN/inf raises ``ValueError``. An optional
-``external_wrench`` entry [N, 3] (body-frame force X, Y [N] and moment N [N m]) in the input
+clipped; an action of the wrong shape or with NaN/inf raises ``ValueError``, and a plant state
+that becomes NaN/inf raises ``NonFiniteStateError`` naming the vehicles, the step and the
+plant values (configs are checked for RK4 stability up front; this guards what slips through).
+An optional ``external_wrench`` entry [N, 3] (body-frame force X, Y [N] and moment N [N m]) in the input
 tensordict is applied over the step (pushes; see ``buv.transforms.RandomPush``).
 """
 
@@ -22,9 +24,15 @@ from torchrl.envs import EnvBase
 from buv.envs.task import TaskConfig
 from buv.sim import BUVSimulator, SimConfig
 from buv.sim.camera import in_view, in_view_polar
-from buv.sim.dynamics import F1, F2, PSI, R, U, X
+from buv.sim.dynamics import F1, F2, PSI, C, R, U, X
 from buv.sim.frames import world_to_body
 from buv.sim.simulator import target_body
+from buv.sim.stability import RK4_REAL_LIMIT, stiffest_rates
+
+
+class NonFiniteStateError(FloatingPointError):
+    """The simulated plant produced NaN/inf (an unstable plant or a non-finite input)."""
+
 
 
 class BUVTrackingEnv(EnvBase):
@@ -205,12 +213,32 @@ class BUVTrackingEnv(EnvBase):
             raise ValueError(f"action contains NaN or inf for vehicles {bad[:10]}; "
                              "fin frequencies must be finite numbers in [-1, 1]")
 
+    def _diverged_message(self, wrench: torch.Tensor | None) -> str:
+        """Which vehicles, at which step, and the plant values that make it unstable."""
+        bad = (~torch.isfinite(self.sim.state)).any(0).nonzero().flatten().tolist()
+        v = bad[0]
+        c, s = self.sim.cfg, self.sim.coef[:, v]
+        rates = stiffest_rates(c)
+        worst = max(rates, key=rates.get)
+        push = "" if wrench is None else f", external wrench {wrench[v].tolist()}"
+        return (f"the simulated plant became NaN/inf at episode step "
+                f"{int(self.step_count[v]) + 1} for vehicles {bad[:10]} (first: vehicle {v}); "
+                f"this plant is unstable for RK4 at sim.physics_dt={c.physics_dt}: its fin lag is "
+                f"{1 / float(s[C['inv_lag']]):.4g} s, k_f={float(s[C['kf1']]):.4g}, "
+                f"k_a={c.vehicle.k_a}, damping x_u={-float(s[C['du']]):.4g} "
+                f"x_uu={-float(s[C['duu']]):.4g}{push}; the stiffest nominal rate is {worst} "
+                f"({rates[worst] * c.physics_dt:.3g} x physics_dt, stable up to {RK4_REAL_LIMIT})."
+                " Lower sim.physics_dt or make those values less extreme")
+
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         action = tensordict.get("action")
         if self.check_actions:
             self._validate_action(action)
         cmd = action.clamp(-1.0, 1.0)
-        self.sim.step(cmd, tensordict.get("external_wrench", None), self.rng)
+        wrench = tensordict.get("external_wrench", None)
+        self.sim.step(cmd, wrench, self.rng)
+        if not bool(torch.isfinite(self.sim.state).all()):  # one reduction, one host sync
+            raise NonFiniteStateError(self._diverged_message(wrench))
         self.fin_command = cmd
         self.step_count = self.step_count + 1
         out = self._observe()

@@ -16,6 +16,7 @@ from tensordict.nn import TensorDictModuleBase, TensorDictSequential
 
 from buv.policy.exploration import DecayingGaussianNoise, ExplorationConfig, ScheduleCounter
 from buv.policy.supervision import SupervisionConfig, SupervisionMixer
+from buv.seeding import RunSeeds
 
 
 class Schedules:
@@ -75,8 +76,9 @@ def make_exploration_policy(actor: TensorDictModuleBase,
             writes ``supervised=False``.
         pid: a module writing ``pid_action`` (``buv.control.PIDSupervisor``); it runs on every
             step, so its recurrent state stays current even when its action is not executed.
-        seed: seeds the noise and mixer generators (``seed`` and ``seed + 1``); None draws them
-            from torch's global generator, so ``torch.manual_seed`` still makes runs repeatable.
+        seed: the root of the noise's and the mixer's streams (``buv.seeding``:
+            "exploration.noise", "supervision.mixer"); None draws it from torch's global
+            generator, so ``torch.manual_seed`` still makes runs repeatable.
 
     Under ``ExplorationType.DETERMINISTIC`` the policy is the actor's deterministic action
     (no noise, no PID substitution): use that for evaluation.
@@ -91,8 +93,12 @@ def make_exploration_policy(actor: TensorDictModuleBase,
         seed = int(torch.randint(0, 2**62, ()).tolist())
     device = _device_of(actor)
     noise = (None if exploration_cfg.kind == "none" else
-             DecayingGaussianNoise.from_config(exploration_cfg, seed=seed, device=device))
-    mixer = SupervisionMixer.from_config(supervision_cfg, seed=seed + 1, device=device)
+             DecayingGaussianNoise.from_config(exploration_cfg,
+                                               seed=RunSeeds(seed).seed("exploration.noise"),
+                                               device=device))
+    mixer = SupervisionMixer.from_config(supervision_cfg,
+                                         seed=RunSeeds(seed).seed("supervision.mixer"),
+                                         device=device)
     modules = [actor, *(m for m in (noise, pid) if m is not None), mixer]
     return TensorDictSequential(*modules), Schedules(noise, mixer)
 

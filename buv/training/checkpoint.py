@@ -1,10 +1,16 @@
-"""Checkpoints: ``last.pt`` / ``best.pt`` written atomically, and resume from a run dir.
+"""Checkpoints: ``last.pt`` / ``best.pt`` written atomically, and an exact resume from them.
 
-A checkpoint holds everything the loop needs to continue as if never stopped, except the replay
-buffer and the envs' in-flight episodes: the learner (nets, targets, optimizers, counters), the
-exploration/supervision schedules, the loop's counters, the best evaluation score so far and the
-RNG states (torch's global generator and every generator inside the env). It is loaded with
-``weights_only=True``: a checkpoint is untrusted input.
+A training checkpoint holds everything the loop needs to continue as if it had never stopped:
+the learner (nets, targets, optimizers, counters), the exploration/supervision schedules, the
+replay buffer (contents, priorities, writer cursor, sampler generator), the envs' in-flight
+state (every tensor and generator of the base env, its simulator and the transforms, and the
+collector's carried tensordict: observations, PID state, episode returns), the warm-up
+generator, the metrics accumulated since the last log row, the loop's counters, the resolved
+config and the global RNGs (torch, numpy). Resumed at a checkpoint, a run on CPU continues with
+the very numbers it would have produced uninterrupted.
+
+A checkpoint is untrusted input: it is loaded with ``weights_only=True``, and a missing, empty,
+truncated or foreign file raises ``CheckpointError`` naming it.
 """
 
 from __future__ import annotations
@@ -15,23 +21,35 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 from tensordict import TensorDict
+from torchrl.data.replay_buffers.samplers import PrioritizedSampler
 
 FORMAT = "buv-train-checkpoint"
-VERSION = 1
-LAST, BEST = "last.pt", "best.pt"
+VERSION = 2  # 2: exact resume (replay priorities, env in-flight state, metric window)
+READABLE = (1, 2)  # versions whose actor and counters load; only VERSION resumes
+LAST, BEST, NONFINITE = "last.pt", "best.pt", "nonfinite.pt"
 
 
 class CheckpointError(ValueError):
-    """A checkpoint that is missing, unreadable or not one of ours."""
+    """A checkpoint that is missing, unreadable, not one of ours or not for this run."""
+
+
+def _remove_orphans(path: Path) -> None:
+    """Temp files of an earlier save of ``path`` that a kill left behind (the caller holds the
+    run-dir lock, so no other writer owns them)."""
+    for tmp in path.parent.glob(f"{path.name}.*.tmp"):
+        tmp.unlink(missing_ok=True)
 
 
 def save_checkpoint(path: str | os.PathLike, state: dict[str, Any]) -> Path:
-    """Write ``state`` to ``path`` atomically: a temp file in the same folder, then ``os.replace``
-    (a reader, or a crash mid-write, never sees a half-written file)."""
+    """Write ``state`` to ``path`` atomically: a temp file in the same folder, fsync, then
+    ``os.replace`` (a reader, or a crash mid-write, never sees a half-written file); temp files
+    orphaned by an earlier kill are removed first."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    _remove_orphans(path)
     fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as f:
@@ -59,96 +77,173 @@ def resolve_checkpoint(path: str | os.PathLike, name: str = LAST) -> Path:
     return p
 
 
+def run_dir_of(checkpoint: str | os.PathLike) -> Path:
+    """The run dir a checkpoint file belongs to (``<run>/checkpoints/last.pt`` -> ``<run>``)."""
+    p = Path(checkpoint).expanduser().resolve()
+    if p.is_dir():
+        return p.parent if p.name == "checkpoints" else p
+    return p.parent.parent if p.parent.name == "checkpoints" else p.parent
+
+
 def load_checkpoint(path: str | os.PathLike, map_location="cpu") -> dict[str, Any]:
     """Load and check a checkpoint (``weights_only=True``); fails with ``CheckpointError`` naming
-    the file if it is missing, truncated, corrupt or not a buv training checkpoint."""
+    the file if it is missing, empty, truncated, corrupt or not a buv training checkpoint."""
     p = resolve_checkpoint(path)
+    if p.stat().st_size == 0:
+        raise CheckpointError(f"checkpoint {p} is empty (0 bytes): it was never completely "
+                              "written; resume from another checkpoint (e.g. best.pt) or start over")
     try:
         state = torch.load(p, map_location=map_location, weights_only=True)
     except Exception as err:  # torch raises several types for truncated/garbage/unsafe files
+        first = (str(err).strip().splitlines() or [""])[0][:200]
         raise CheckpointError(f"checkpoint {p} is corrupt or unreadable "
-                              f"({type(err).__name__}: {str(err).splitlines()[0][:200]})") from err
+                              f"({type(err).__name__}{': ' + first if first else ''})") from err
     if not isinstance(state, dict) or state.get("format") != FORMAT:
         raise CheckpointError(f"checkpoint {p} is not a buv training checkpoint "
                               f"(expected format={FORMAT!r})")
-    if state.get("version") != VERSION:
+    if state.get("version") not in READABLE:
         raise CheckpointError(f"checkpoint {p} has version {state.get('version')!r}; this code "
-                              f"reads version {VERSION}")
+                              f"reads versions {READABLE}")
     missing = [k for k in ("learner", "schedules", "counters", "rng") if k not in state]
     if missing:
         raise CheckpointError(f"checkpoint {p} lacks {missing}")
+    state["path"] = str(p)
     return state
 
 
-# --- RNG state -------------------------------------------------------------------------------------
-def _generators(env) -> Iterator[tuple[str, torch.Generator]]:
-    """Every ``torch.Generator`` the env owns: the base env's and those of its transforms (the
-    disturbances' event clocks), named by position so that a rebuilt env maps onto them."""
-    seen: set[int] = set()
+# --- env in-flight state ------------------------------------------------------------------------
+def _is_ours(obj) -> bool:
+    return type(obj).__module__.startswith("buv.") and not isinstance(obj, torch.nn.Module)
 
-    def scan(prefix: str, obj, depth: int = 0):
-        if isinstance(obj, torch.Generator):
-            if id(obj) not in seen:
-                seen.add(id(obj))
-                yield prefix, obj
-            return
-        if depth > 2 or not hasattr(obj, "__dict__"):
-            return
-        for k, v in sorted(vars(obj).items()):
-            if isinstance(v, torch.Generator) or (hasattr(v, "generator") and not isinstance(v, torch.nn.Module)):
-                yield from scan(f"{prefix}.{k}", v, depth + 1)
 
-    base = getattr(env, "base_env", env)
-    yield from scan("base", base)
+def _scan(prefix: str, obj, depth: int = 0) -> Iterator[tuple[str, Any]]:
+    """(path, tensor or generator) for every tensor/generator attribute of ``obj`` and of the
+    plain buv objects it holds (the simulator, the target motion, event clocks)."""
+    for k, v in sorted(vars(obj).items()):
+        if isinstance(v, (torch.Tensor, torch.Generator)):
+            yield f"{prefix}.{k}", v
+        elif depth < 3 and _is_ours(v):
+            yield from _scan(f"{prefix}.{k}", v, depth + 1)
+
+
+def _holders(env) -> Iterator[tuple[str, Any]]:
+    yield "base", getattr(env, "base_env", env)
     transform = getattr(env, "transform", None)
-    if transform is not None:
-        for i, t in enumerate(transform):
-            yield from scan(f"transform{i}", t)
+    for i, t in enumerate(transform if transform is not None else ()):
+        yield f"transform{i}", t
 
 
-def rng_state(env=None) -> dict[str, torch.Tensor]:
-    out = {"torch": torch.get_rng_state()}
-    if env is not None:
-        out.update({f"env.{k}": g.get_state() for k, g in _generators(env)})
+def env_state(env) -> dict[str, torch.Tensor]:
+    """Every tensor (cloned) and generator state the env and its transforms hold, by path."""
+    out = {}
+    for name, holder in _holders(env):
+        for path, v in _scan(name, holder):
+            out[path] = v.get_state() if isinstance(v, torch.Generator) else v.detach().clone()
     return out
 
 
-def set_rng_state(state: dict[str, torch.Tensor], env=None) -> None:
+def load_env_state(env, state: dict[str, torch.Tensor]) -> None:
+    """Put ``env_state``'s tensors and generator states back (same config -> same paths)."""
+    holders = dict(_holders(env))
+    for path, value in state.items():
+        head, *attrs = path.split(".")
+        obj = holders[head]
+        for a in attrs[:-1]:
+            obj = getattr(obj, a)
+        cur = getattr(obj, attrs[-1], None)
+        if isinstance(cur, torch.Generator):
+            cur.set_state(value)
+        else:
+            setattr(obj, attrs[-1], value.to(cur.device) if isinstance(cur, torch.Tensor) else value)
+
+
+# --- replay buffer --------------------------------------------------------------------------------
+def replay_state(rb) -> dict[str, Any]:
+    """Contents, writer cursor, sampler generator and, for PER, each transition's priority."""
+    n = len(rb)
+    out: dict[str, Any] = {"len": n, "writer": dict(rb._writer.state_dict()),
+                           "rng": rb._rng.get_state() if rb._rng is not None else None}
+    if n:
+        out["storage"] = rb.storage.state_dict()
+    sampler = rb._sampler
+    if isinstance(sampler, PrioritizedSampler) and n:
+        idx = torch.arange(n)
+        out["priority"] = {"sum": torch.as_tensor(sampler._sum_tree[idx]).clone(),
+                           "min": torch.as_tensor(sampler._min_tree[idx]).clone(),
+                           "max": tuple(sampler._max_priority)}
+    return out
+
+
+def load_replay_state(rb, state: dict[str, Any]) -> None:
+    if state["len"]:
+        rb.storage.load_state_dict(state["storage"])
+    rb._writer.load_state_dict(state["writer"])
+    if state["rng"] is not None:
+        rb._rng.set_state(state["rng"])
+    pr = state.get("priority")
+    if pr is not None:
+        sampler, idx = rb._sampler, torch.arange(state["len"])
+        sampler._sum_tree[idx] = pr["sum"]
+        sampler._min_tree[idx] = pr["min"]
+        sampler._max_priority = tuple(pr["max"])
+
+
+# --- global RNGs ----------------------------------------------------------------------------------
+def global_rng_state() -> dict[str, Any]:
+    kind, keys, pos, has_gauss, cached = np.random.get_state()
+    return {"torch": torch.get_rng_state(),
+            "numpy": {"keys": torch.from_numpy(keys.astype(np.int64)), "pos": int(pos),
+                      "has_gauss": int(has_gauss), "cached": float(cached)}}
+
+
+def set_global_rng_state(state: dict[str, Any]) -> None:
     torch.set_rng_state(state["torch"])
-    if env is not None:
-        for k, g in _generators(env):
-            if f"env.{k}" in state:
-                g.set_state(state[f"env.{k}"])
+    if "numpy" in state:
+        s = state["numpy"]
+        np.random.set_state(("MT19937", s["keys"].numpy().astype(np.uint32), s["pos"],
+                             s["has_gauss"], s["cached"]))
 
 
 # --- the loop's state ------------------------------------------------------------------------------
 def save_training_state(path: str | os.PathLike, *, actor, learner, schedules, counters: dict,
-                        env, rb=None, **extra) -> Path:
-    """Everything to continue training (``rb`` given: its contents too) or to deploy the actor
-    (``state["actor"]``, loadable into ``buv.models.make_actor``)."""
+                        resume: dict | None = None, **extra) -> Path:
+    """A checkpoint: the actor (``state["actor"]``, loadable into ``buv.models.make_actor``),
+    the learner, schedules, counters and global RNGs; ``resume`` (from ``resume_state``) adds
+    what an exact continuation needs."""
     state = {"actor": actor.state_dict(), "learner": learner.state_dict(),
              "schedules": schedules.state_dict(), "counters": dict(counters),
-             "rng": rng_state(env), **extra}
-    if rb is not None:
-        n = len(rb)
-        # clone: a slice is a view of the whole preallocated storage, which torch.save would write
-        state["replay"] = rb.storage[:n].exclude("index").clone().to_dict() if n else {}
-        state["replay_len"] = n
+             "rng": global_rng_state(), **(resume or {}), **extra}
     return save_checkpoint(path, state)
 
 
-def restore_training_state(path: str | os.PathLike, *, learner, schedules, rb, env) -> dict:
-    """Load a checkpoint (a run dir means its ``checkpoints/last.pt``) into the learner,
-    schedules, replay buffer and RNGs; returns the loop's counters. The replayed transitions
-    re-enter with the maximum priority; the envs start fresh episodes."""
-    state = load_checkpoint(path)
+def resume_state(*, rb, env, collector, window, warmup) -> dict[str, Any]:
+    """What, beyond the learner and schedules, a run needs to continue exactly."""
+    return {"replay": replay_state(rb), "env": env_state(env),
+            "carrier": collector._carrier.to_dict(), "window": window.state_dict(),
+            "warmup": warmup.generator.get_state() if warmup.generator is not None else None}
+
+
+def restore_training_state(state: dict, *, learner, schedules, rb, env, collector, window,
+                           warmup) -> dict:
+    """Load a checkpoint's state (``load_checkpoint``'s result) into the live objects; returns
+    the loop's counters. Call it last, after everything is built: building draws random numbers."""
+    where = state.get("path", "the checkpoint")
+    if state.get("version") != VERSION or "env" not in state:
+        raise CheckpointError(f"resume: {where} was written by an older buv (version "
+                              f"{state.get('version')}); it cannot be resumed exactly")
     try:
         learner.load_state_dict(state["learner"])
         schedules.load_state_dict(state["schedules"])
-    except (KeyError, RuntimeError, ValueError) as err:
-        raise CheckpointError(f"resume={str(path)!r}: the checkpoint does not fit this config "
+        load_replay_state(rb, state["replay"])
+        load_env_state(env, state["env"])
+        carrier = TensorDict.from_dict(state["carrier"], batch_size=env.batch_size,
+                                       device=env.device)
+        collector._carrier.update(carrier, inplace=True)
+        window.load_state_dict(state["window"])
+        if state["warmup"] is not None:
+            warmup.generator.set_state(state["warmup"])
+    except (KeyError, RuntimeError, ValueError, AttributeError, TypeError) as err:
+        raise CheckpointError(f"resume: {where} does not fit this config "
                               f"({type(err).__name__}: {str(err).splitlines()[0][:200]})") from err
-    if state.get("replay_len"):
-        rb.extend(TensorDict.from_dict(state["replay"], batch_size=[state["replay_len"]]))
-    set_rng_state(state["rng"], env)
+    set_global_rng_state(state["rng"])
     return dict(state["counters"])

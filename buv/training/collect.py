@@ -29,11 +29,12 @@ def make_train_env(num_envs: int, env_cfg: EnvConfig, pid: PIDSupervisor | None,
 class WarmupPolicy(TensorDictModuleBase):
     """Runs ``policy`` (so every key it writes exists in every batch), then, while ``active``,
     replaces the executed ``action`` by a uniform random one or by ``pid_action`` (which
-    ``policy`` must write in ``pid`` mode) and marks it in ``supervised``."""
+    ``policy`` must write in ``pid`` mode) and marks it in ``supervised``. Random actions come
+    from ``generator`` (its own seeded stream; None: torch's global generator)."""
 
-    def __init__(self, policy, mode: str):
+    def __init__(self, policy, mode: str, generator: torch.Generator | None = None):
         super().__init__()
-        self.policy, self.mode = policy, mode
+        self.policy, self.mode, self.generator = policy, mode, generator
         self.in_keys = list(getattr(policy, "in_keys", []))
         self.out_keys = list(dict.fromkeys([*getattr(policy, "out_keys", []), "action", "supervised"]))
         self.active = True
@@ -43,7 +44,10 @@ class WarmupPolicy(TensorDictModuleBase):
         action = td.get("action")
         if self.active:
             if self.mode == "random":
-                action = torch.rand_like(action) * 2 - 1
+                g = self.generator
+                action = torch.rand(action.shape, generator=g, dtype=action.dtype,
+                                    device=action.device if g is None else g.device
+                                    ).to(action.device) * 2 - 1
                 supervised = torch.zeros(*action.shape[:-1], 1, dtype=torch.bool, device=action.device)
             else:
                 action = td.get("pid_action").clone()

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import csv
 import hashlib
+import io
 import json
 import logging
 import math
@@ -38,7 +39,8 @@ def run_name(prefix: str, config: Mapping, run_dir: str | os.PathLike) -> str:
 
 class MetricsCSV:
     """Wide CSV, one row per ``write``; a new metric name widens the header (the file is rewritten,
-    which happens only the first few times). Appends across resumes."""
+    which happens only the first few times). Appends across resumes, after ``truncate_after``
+    dropped the rows logged after the checkpoint resumed from."""
 
     def __init__(self, path: str | os.PathLike):
         self.path = Path(path)
@@ -61,8 +63,28 @@ class MetricsCSV:
                 w.writeheader()
                 w.writerows(old_rows)
             os.replace(tmp, self.path)
-        with self.path.open("a", newline="") as f:
-            csv.DictWriter(f, self.columns).writerow({k: _fmt(v) for k, v in row.items()})
+        line = io.StringIO()
+        csv.DictWriter(line, self.columns).writerow({k: _fmt(v) for k, v in row.items()})
+        with self.path.open("a", newline="") as f:  # one write per row: a kill leaves whole rows
+            f.write(line.getvalue())
+
+    def truncate_after(self, frames: int, step_key: str = "frames") -> int:
+        """Keep the header and the complete rows with ``step_key <= frames`` (a resume from a
+        checkpoint at ``frames`` regenerates the later ones); returns how many rows went."""
+        if not self.path.is_file():
+            return 0
+        text = self.path.read_text()
+        if text and not text.endswith("\n"):
+            text = text[:text.rfind("\n") + 1]  # a row cut short by a kill
+        rows = list(csv.DictReader(io.StringIO(text)))
+        keep = [r for r in rows if r.get(step_key) and int(float(r[step_key])) <= frames]
+        tmp = self.path.with_suffix(".csv.tmp")
+        with tmp.open("w", newline="") as f:
+            w = csv.DictWriter(f, self.columns)
+            w.writeheader()
+            w.writerows(keep)
+        os.replace(tmp, self.path)
+        return len(rows) - len(keep)
 
 
 def _fmt(v) -> str:
@@ -171,13 +193,36 @@ class MetricWindow:
             out.update({"priority/td_error_max": float(pr[:, 0].max()),
                         "priority/td_error_median": float(pr[:, 1].mean()),
                         "priority/weight_min": float(pr[:, 2].min())})
-        out.update({"perf/frames_per_s": self.frames / dt, "perf/updates_per_s": len(self.updates) / dt,
+        # wall-clock figures are named *fps / *time* (all other columns repeat exactly per seed)
+        out.update({"perf/fps": self.frames / dt, "perf/updates_fps": len(self.updates) / dt,
                     "perf/updates": float(num_updates), "perf/wall_time": counters["wall_time"],
                     "perf/episodes": float(counters["episodes"])})
         self.postfix = {k.split("/")[1]: out[k] for k in
                         ("train/episode_reward", "train/success_rate", "schedule/pro_t") if k in out}
         self._reset()
         return out
+
+    def state_dict(self) -> dict:
+        """What was accumulated since the last row (for a checkpoint between two rows)."""
+        def stack(xs):
+            return torch.stack(xs) if xs else None
+
+        return {"episodes": torch.cat(self.episodes) if self.episodes else None,
+                "supervised": stack(self.supervised), "priority": stack(self.priority),
+                "updates": torch.stack(self.updates).to_dict() if self.updates else None,
+                "frames": self.frames}
+
+    def load_state_dict(self, state: dict) -> None:
+        from tensordict import TensorDict
+
+        self._reset()
+        self.episodes = [state["episodes"]] if state["episodes"] is not None else []
+        self.supervised = list(state["supervised"]) if state["supervised"] is not None else []
+        self.priority = list(state["priority"]) if state["priority"] is not None else []
+        if state["updates"] is not None:
+            n = len(self.priority)
+            self.updates = list(TensorDict.from_dict(state["updates"], batch_size=[n]).unbind(0))
+        self.frames = int(state["frames"])
 
 
 def make_logger(cfg, run_dir: str | os.PathLike, name: str, config: Mapping | None = None,

@@ -114,6 +114,7 @@ class StateDisturbance(_EventTransform):
     an event is active. Place it after ``TrackingReward`` and before ``TrackingState``/the PID."""
 
     flag_key = "state_disturbance_active"
+    stream = "disturbance.state"  # its random stream (buv.seeding)
 
     def __init__(self, cfg: StateDisturbanceConfig, seed: int | None = None):
         super().__init__(cfg.prob, cfg.duration, seed, in_keys=["target_body"], out_keys=["target_body"])
@@ -135,6 +136,7 @@ class ControlDisturbance(_EventTransform):
     shaping, on what the fins receive."""
 
     flag_key = "control_disturbance_active"
+    stream = "disturbance.control"
 
     def __init__(self, cfg: ControlDisturbanceConfig, seed: int | None = None, action_key: str = "action"):
         super().__init__(cfg.prob, cfg.duration, seed, in_keys_inv=[action_key], out_keys_inv=[action_key])
@@ -156,6 +158,7 @@ class RandomPush(_EventTransform):
     env applies it over the control period. A push keeps its direction for its duration."""
 
     flag_key = "push_active"
+    stream = "disturbance.push"
 
     def __init__(self, cfg: PushConfig, seed: int | None = None):
         super().__init__(cfg.prob, cfg.duration, seed, in_keys_inv=[], out_keys_inv=[])
