@@ -25,6 +25,8 @@ import logging
 import signal
 import sys
 import time
+from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -101,14 +103,17 @@ class _StopRequest:
             signal.signal(s, h)
 
 
-def train(cfg: TrainConfig, run_dir: str | Path, checkpoint: dict | None = None) -> dict[str, float]:
+def train(cfg: TrainConfig, run_dir: str | Path, checkpoint: dict | None = None,
+          on_start: Callable[[], None] | None = None) -> dict[str, float]:
     """Run Algorithm 1 as ``cfg`` says, writing into ``run_dir``; returns the last evaluation.
-    ``checkpoint`` (``load_checkpoint``'s result) continues that run exactly."""
+    ``checkpoint`` (``load_checkpoint``'s result) continues that run exactly. ``on_start`` is
+    called once everything is built and restored, before the first write into ``run_dir``."""
     torch.set_num_threads(cfg.num_threads)
     seeds = RunSeeds(cfg.seed)
     torch.manual_seed(seeds.seed("torch"))  # network initialisation, SAC's and TD3's sampling
     np.random.seed(seeds.seed("numpy") % 2**32)  # for any library path that still reads it
     run_dir, eval_seed = Path(run_dir), seeds.seed("eval")
+    run_dir.mkdir(parents=True, exist_ok=True)
     pid = make_pid(cfg.pid, cfg.env.sim, cfg.env.task) if cfg.needs_pid else None
     env = make_train_env(cfg.num_envs, cfg.env, pid, cfg.device, seed=cfg.seed)
     algorithm = get_algorithm(cfg.algo.name)
@@ -133,6 +138,9 @@ def train(cfg: TrainConfig, run_dir: str | Path, checkpoint: dict | None = None)
         counters.update(restore_training_state(checkpoint, learner=learner, schedules=schedules,
                                                rb=rb, env=env, collector=collector,
                                                window=window, warmup=behaviour))
+    if on_start is not None:
+        on_start()
+    if checkpoint is not None:
         dropped = MetricsCSV(run_dir / "metrics.csv").truncate_after(counters["frames"])
         log.info("resumed from %s at %d frames%s", checkpoint["path"], counters["frames"],
                  f" (dropped {dropped} metrics.csv rows logged after it)" if dropped else "")
@@ -283,12 +291,14 @@ def _write_hydra_files(run_dir: Path, cfg) -> None:
         (out / name).write_text(OmegaConf.to_yaml(node), encoding="utf-8")
 
 
-def _fail(message: str, code: int = 1):
-    """Print ``message`` once (stderr), keep it in train.log, exit with ``code``."""
-    record = log.makeRecord(log.name, logging.ERROR, __file__, 0, message, None, None)
-    for h in logging.getLogger().handlers:
-        if isinstance(h, logging.FileHandler):
-            h.handle(record)
+def _fail(message: str, code: int, to_log: bool = True):
+    """Print ``message`` once (stderr) and exit with ``code``; ``to_log``: keep it in train.log
+    too (not for a run refused before it started: its run dir stays as it was)."""
+    if to_log:
+        record = log.makeRecord(log.name, logging.ERROR, __file__, 0, message, None, None)
+        for h in logging.getLogger().handlers:
+            if isinstance(h, logging.FileHandler):
+                h.handle(record)
     print(message, file=sys.stderr, flush=True)
     raise SystemExit(code)
 
@@ -303,14 +313,13 @@ def run(cfg, run_dir: Path) -> dict[str, float]:
             check_resume_config(checkpoint, config, to_container(config))
         else:
             check_fresh_run_dir(run_dir)
-        if _WRITE_HYDRA_FILES:
-            _write_hydra_files(run_dir, cfg)
         fpb = config.collector.frames_per_batch
         if config.total_frames % fpb:
             log.info("total_frames=%d is not a multiple of collector.frames_per_batch=%d: the "
                      "run collects %d frames (whole batches)", config.total_frames, fpb,
                      -(-config.total_frames // fpb) * fpb)
-        return train(config, run_dir, checkpoint)
+        write_hydra = partial(_write_hydra_files, run_dir, cfg) if _WRITE_HYDRA_FILES else None
+        return train(config, run_dir, checkpoint, on_start=write_hydra)
 
 
 def _hydra_main():
@@ -324,7 +333,7 @@ def _hydra_main():
         try:
             result = run(cfg, Path(HydraConfig.get().runtime.output_dir))
         except (ConfigError, CheckpointError, RunDirBusy) as err:
-            _fail(f"error: {err}", 2)
+            _fail(f"error: {err}", 2, to_log=False)
         except (TrainingDiverged, NonFiniteStateError) as err:
             _fail(f"error: {err}", 1)
         except Interrupted as stop:

@@ -198,7 +198,7 @@ def test_algo_name_must_match_the_algo_option_and_be_registered():
 
 @pytest.mark.parametrize("name", list(ALGORITHMS))
 def test_load_config_works_without_hydra_and_checks_the_same_things(name):
-    cfg = load_config({"algo": {"name": name}, "total_frames": 1000, "env": {"task": {"max_steps": 50}}})
+    cfg = load_config({"algo": {"name": name}, "total_frames": 5000, "env": {"task": {"max_steps": 50}}})
     assert cfg.algo.name == name and cfg.env.task.max_steps == 50
     assert type(cfg.algo) is ALGORITHMS[name].config
     assert load_config(None) == TrainConfig()

@@ -120,3 +120,21 @@ def test_randomisation_ranges_enter_the_bound():
     off = stiffest_rates(sim)
     assert on["fin"] == pytest.approx(1 / sim.randomization.fin_lag_min)
     assert on["surge"] > off["surge"] and on["yaw"] > off["yaw"]
+
+
+def test_env_raises_on_a_non_finite_plant_naming_vehicle_step_and_values():
+    """A plant built around the validation (a direct BUVTrackingEnv) still never emits NaN."""
+    from tensordict import TensorDict
+
+    from buv.envs import BUVTrackingEnv
+    from buv.envs.tracking import NonFiniteStateError
+
+    env = BUVTrackingEnv(sim=SimConfig(vehicle=VehicleParams(fin_lag=0.012)), num_envs=3, seed=0)
+    td = env.reset()
+    with pytest.raises(NonFiniteStateError) as err:
+        for _ in range(50):
+            td = env.step(td.update(TensorDict({"action": torch.ones(3, 2)}, [3])))["next"]
+            assert torch.isfinite(td["vehicle_velocity"]).all()
+    msg = str(err.value)
+    assert "vehicles [0, 1, 2]" in msg and "episode step" in msg and "fin lag is 0.012" in msg
+    assert "physics_dt=0.05" in msg

@@ -16,6 +16,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 
 from buv.envs import EnvConfig, make_env
 from buv.envs.task import PAPER_STARTS_MM
+from buv.seeding import RunSeeds
 
 
 @dataclass
@@ -152,8 +153,9 @@ def evaluate_run(run_dir, which: str = "best", hold_min: float | None = None) ->
     loaded = load_policy(run_dir, name=which)
     cfg, actor = loaded.config, loaded
     hold_min = cfg.eval.hold_min if hold_min is None else hold_min
-    policy = run_episodes(make_eval_env(cfg.env, cfg.device, seed=cfg.seed + 10_000), actor, hold_min)
-    baseline = evaluate_pid(cfg.pid, cfg.env, hold_min, cfg.device, seed=cfg.seed + 10_000)
+    seed = RunSeeds(cfg.seed).seed("eval")  # the stream the training loop evaluates on
+    policy = run_episodes(make_eval_env(cfg.env, cfg.device, seed=seed), actor, hold_min)
+    baseline = evaluate_pid(cfg.pid, cfg.env, hold_min, cfg.device, seed=seed)
     return {"frames": loaded.info["frames"], "wall_time": loaded.info["wall_time"],
             "policy": policy.table(), "pid": baseline.table()}
 

@@ -94,7 +94,7 @@ def check_resume_config(checkpoint: dict, cfg, config: dict) -> None:
     bad = [k for k in sorted(set(old) | set(new)) if old.get(k) != new.get(k)
            and not any(k == p or (p.endswith(".") and k.startswith(p)) for p in RESUME_MAY_CHANGE)]
     if bad:
-        diffs = "; ".join(f"{k}={new.get(k)!r} (the run has {old.get(k)!r})" for k in bad[:8])
+        diffs = "; ".join(f"{k}={new.get(k)!r} (the run has {old.get(k)!r})" for k in bad)
         raise ConfigError(
             f"resume={cfg.resume!r} is not allowed with these overrides: they contradict the run "
             f"in {where}: {diffs}. A resumed run keeps its config except "

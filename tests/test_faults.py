@@ -1,0 +1,204 @@
+"""Nothing lost, nothing silently wrong, through ``python -m buv.train`` as a user types it:
+Ctrl-C / SIGTERM save and exit 130 / 143, a resume continues exactly (metrics.csv equal to an
+uninterrupted run's), kill -9 at random moments loses at most a checkpoint interval, a refused
+resume leaves the run's files alone, a second run in a used dir fails at once, bad checkpoints
+and impossible configs fail before anything runs, each error printed once."""
+
+from __future__ import annotations
+
+import csv
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from test_reproducibility import metrics_rows
+from test_train_e2e import ROOT, TINY, ok, run_train
+
+from buv.training.checkpoint import BEST, LAST, load_checkpoint
+
+# TINY's sizes, a longer budget, pushes on; checkpoints every 64 frames.
+LONG = [*TINY, "total_frames=384", "checkpoint.interval_frames=64", "logger=csv",
+        "disturbance=push", "env.disturbance.push.prob=0.3", "eval.pid_baseline=false"]
+
+
+def start_train(*overrides: str) -> subprocess.Popen:
+    env = {**os.environ, "WANDB_MODE": "offline", "WANDB_SILENT": "true", "HYDRA_FULL_ERROR": "0",
+           "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    return subprocess.Popen([sys.executable, "-m", "buv.train", *overrides], cwd=ROOT, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def logged_frames(run_dir: Path) -> int:
+    try:
+        with (run_dir / "metrics.csv").open(newline="") as f:
+            return max((int(r["frames"]) for r in csv.DictReader(f) if r.get("frames")), default=0)
+    except (OSError, ValueError, KeyError):
+        return 0
+
+
+def wait_for(cond, proc: subprocess.Popen, timeout: float = 120.0) -> None:
+    t0 = time.monotonic()
+    while not cond():
+        assert proc.poll() is None, proc.communicate()[1][-3000:]
+        assert time.monotonic() - t0 < timeout, "timed out"
+        time.sleep(0.05)
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory) -> Path:
+    """The uninterrupted run every interrupted one must reproduce."""
+    run_dir = tmp_path_factory.mktemp("reference") / "run"
+    ok(run_train(*LONG, f"hydra.run.dir={run_dir}"))
+    return run_dir
+
+
+def stop(proc: subprocess.Popen, sig: int, code: int, run_dir: Path) -> None:
+    proc.send_signal(sig)  # as Ctrl-C (a Python driver: a background shell job ignores SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == code, err[-3000:]
+    lines = [ln for ln in err.strip().splitlines() if "interrupted by" in ln]
+    assert len(lines) == 1 and f"resume={run_dir}" in lines[0] and "Traceback" not in err
+    assert (run_dir / "train.log").read_text().count("interrupted by") == 1
+
+
+def test_ctrl_c_saves_and_resume_equals_the_uninterrupted_run(tmp_path, reference):
+    run_dir = tmp_path / "run"
+    proc = start_train(*LONG, f"hydra.run.dir={run_dir}")
+    wait_for(lambda: logged_frames(run_dir) >= 96, proc)
+    stop(proc, signal.SIGINT, 130, run_dir)
+    state = load_checkpoint(run_dir)
+    assert 96 <= state["counters"]["frames"] < 384
+    ok(run_train(f"resume={run_dir}"))
+    assert metrics_rows(run_dir) == metrics_rows(reference)
+    assert load_checkpoint(run_dir)["counters"]["frames"] == 384
+
+
+def test_kill_9_at_random_moments_then_resume(tmp_path, reference):
+    """Fault injection: SIGKILL three times at random moments, resume each time; the run
+    finishes, its checkpoints load, no kill loses more than the checkpoint interval, and the
+    final metrics.csv equals the uninterrupted run's."""
+    rng = random.Random(0)
+    run_dir = tmp_path / "run"
+    args, finished = [*LONG, f"hydra.run.dir={run_dir}"], False
+    for kill in range(3):
+        proc = start_train(*args)
+        target = logged_frames(run_dir) + 64
+        wait_for(lambda t=target: (run_dir / "checkpoints" / LAST).is_file()
+                 and logged_frames(run_dir) >= t, proc)
+        time.sleep(rng.uniform(0.0, 1.0))
+        before = logged_frames(run_dir)
+        proc.kill()
+        proc.communicate()
+        if proc.returncode == 0:
+            finished = True  # it ended before the kill landed
+            break
+        state = load_checkpoint(run_dir)  # the last checkpoint survives a kill mid-write
+        assert state["counters"]["frames"] >= before - 64, (kill, before)  # interval_frames=64
+        args = [f"resume={run_dir}"]
+    if not finished:
+        ok(run_train(f"resume={run_dir}"))
+    assert load_checkpoint(run_dir)["counters"]["frames"] == 384
+    load_checkpoint(run_dir / "checkpoints" / BEST)
+    assert not list((run_dir / "checkpoints").glob("*.tmp"))  # orphans removed on the next save
+    assert metrics_rows(run_dir) == metrics_rows(reference)
+
+
+def test_refused_resume_changes_nothing_and_pt_resume_keeps_the_run_dir(tmp_path, reference):
+    run_dir = tmp_path / "run"
+    ok(run_train(*TINY, "logger=csv", "eval.pid_baseline=false", f"hydra.run.dir={run_dir}"))
+    files = {p: p.read_bytes() for p in run_dir.rglob("*") if p.is_file()}
+    proc = run_train(f"resume={run_dir}", "algo=sac", "total_frames=320", timeout=120)
+    assert proc.returncode == 2
+    assert "algo.name='sac' (the run has 'ddpg')" in proc.stderr
+    assert proc.stderr.count("algo.name='sac'") == 1  # printed once
+    assert {p: p.read_bytes() for p in run_dir.rglob("*") if p.is_file()} == files
+    # resume=<run>/checkpoints/last.pt: same run dir, same overrides
+    ok(run_train(f"resume={run_dir / 'checkpoints' / LAST}", "total_frames=256"))
+    assert load_checkpoint(run_dir)["counters"]["frames"] == 256
+    assert load_checkpoint(run_dir)["algo"] == "ddpg"
+    assert "- algo.batch_size=32" in (run_dir / ".hydra" / "overrides.yaml").read_text()
+
+
+def test_second_run_in_a_busy_run_dir_fails_at_once_and_sigterm_saves(tmp_path):
+    run_dir = tmp_path / "run"
+    first = start_train(*LONG, "total_frames=100000", f"hydra.run.dir={run_dir}")
+    try:
+        wait_for(lambda: logged_frames(run_dir) > 0, first)
+        second = run_train(*LONG, f"hydra.run.dir={run_dir}", timeout=120)
+        assert second.returncode == 2 and "in use by another training process" in second.stderr
+        assert first.poll() is None
+    finally:
+        if first.poll() is None:
+            stop(first, signal.SIGTERM, 143, run_dir)  # what Slurm sends before a kill
+    assert load_checkpoint(run_dir)["counters"]["frames"] >= 64
+    # and a finished run's dir is not reused by a fresh run
+    proc = run_train(*LONG, f"hydra.run.dir={run_dir}", timeout=120)
+    assert proc.returncode == 2 and f"resume={run_dir}" in proc.stderr
+
+
+BAD = [  # (override, message): the issue's probes
+    ("+total_frame=100", "total_frame: no such key in the training config (did you mean total_frames?)"),
+    ("+algo.actor_lrr=5", "algo.actor_lrr: no such key in the training config (did you mean algo.actor_lr?)"),
+    ("replay.size=16", "replay.size=16 is not allowed: replay.size must be >= algo.batch_size=32"),
+    ("total_frames=64", "total_frames=64 is not allowed: total_frames must be >= 65"),
+    ("env.sim.vehicle.fin_lag=0.01", "env.sim.vehicle.fin_lag=0.01 is not allowed"),
+    ("env.sim.vehicle.k_a=1000", "env.sim.physics_dt=0.05 is not allowed"),
+    ("env.task.target.speed=inf", "env.task.target.speed=inf is not allowed"),
+]
+
+
+@pytest.mark.parametrize(("override", "message"), BAD)
+def test_bad_config_is_refused_while_loading(override, message):
+    from test_config import composed
+
+    from buv.validation import ConfigError
+
+    with pytest.raises(ConfigError) as err:
+        composed(*TINY, override)
+    assert message in str(err.value)
+
+
+@pytest.mark.parametrize(("override", "message"), [BAD[0], BAD[3]])
+def test_bad_config_fails_before_anything_runs(tmp_path, override, message):
+    run_dir = tmp_path / "run"
+    proc = run_train(*TINY, override, f"hydra.run.dir={run_dir}", timeout=120)
+    assert proc.returncode == 2 and message in proc.stderr, proc.stderr[-2000:]
+    assert proc.stderr.count(message) == 1 and "Traceback" not in proc.stderr
+    assert not (run_dir / "metrics.csv").exists() and not (run_dir / ".hydra").exists()
+
+
+def test_empty_last_pt_is_a_clear_error(tmp_path):
+    ck = tmp_path / "run" / "checkpoints"
+    ck.mkdir(parents=True)
+    (ck / LAST).write_bytes(b"")
+    proc = run_train(f"resume={tmp_path / 'run'}", *TINY, f"hydra.run.dir={tmp_path / 'run'}",
+                     timeout=120)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert proc.stderr.count("is empty (0 bytes)") == 1
+
+
+def test_truncated_checkpoint_and_orphaned_temp_files(tmp_path, reference):
+    from buv.training.checkpoint import CheckpointError, save_checkpoint
+
+    (tmp_path / "cut.pt").write_bytes((reference / "checkpoints" / LAST).read_bytes()[:999])
+    with pytest.raises(CheckpointError, match="is corrupt or unreadable"):
+        load_checkpoint(tmp_path / "cut.pt")
+    orphan = tmp_path / f"{LAST}.abc123.tmp"  # what a kill mid-write leaves
+    orphan.write_bytes(b"partial")
+    save_checkpoint(tmp_path / LAST, {"learner": {}, "schedules": {}, "counters": {}, "rng": {}})
+    assert not orphan.exists()
+
+
+def test_non_finite_loss_stops_training_with_a_diagnostic_checkpoint(tmp_path):
+    run_dir = tmp_path / "run"
+    proc = run_train(*TINY, "logger=csv", "eval.pid_baseline=false", "env.reward.r0=1e30",
+                     f"hydra.run.dir={run_dir}", timeout=120)
+    assert proc.returncode == 1 and "Traceback" not in proc.stderr
+    assert proc.stderr.count("training diverged at") == 1 and "loss_critic" in proc.stderr
+    state = load_checkpoint(run_dir / "checkpoints" / "nonfinite.pt")
+    assert "sample" in state and state["counters"]["frames"] > 0
