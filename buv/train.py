@@ -256,7 +256,7 @@ def default_name(cfg: TrainConfig) -> str:
 
 
 # --- entry point ---------------------------------------------------------------------------------
-_WRITE_HYDRA_FILES = False  # set by __main__: Hydra is told not to write .hydra/, main() does
+_WRITE_HYDRA_FILES = False  # set by cli(): Hydra is told not to write .hydra/, run() does
 
 
 def _resume_argv(argv: list[str]) -> list[str]:
@@ -343,10 +343,20 @@ def _hydra_main():
     return main
 
 
-if __name__ == "__main__":
+def cli() -> None:
+    """The command line (``python -m buv.train``; point a console script here): a resume
+    re-applies its run's overrides, and a single run's ``.hydra/`` is written by ``run`` once the
+    run is known to start, not by Hydra up front."""
+    global _WRITE_HYDRA_FILES
     sys.argv = [sys.argv[0], *_resume_argv(sys.argv[1:])]
-    if not any(a in ("-m", "--multirun") for a in sys.argv[1:]) and not any(
+    flags = ("-m", "--multirun", "-sc", "--shell-completion", "-h", "--help", "--hydra-help",
+             "-i", "--info")
+    if not any(a in flags for a in sys.argv[1:]) and not any(
             a.startswith("hydra.output_subdir=") for a in sys.argv[1:]):
         sys.argv.append("hydra.output_subdir=null")
         _WRITE_HYDRA_FILES = True
     _hydra_main()()
+
+
+if __name__ == "__main__":
+    cli()
