@@ -232,12 +232,18 @@ class BUVTrackingEnv(EnvBase):
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         action = tensordict.get("action")
-        if self.check_actions:
+        if self.check_actions and action.shape != (self.num_envs, 2):
             self._validate_action(action)
         cmd = action.clamp(-1.0, 1.0)
         wrench = tensordict.get("external_wrench", None)
         self.sim.step(cmd, wrench, self.rng)
-        if not bool(torch.isfinite(self.sim.state).all()):  # one reduction, one host sync
+        # The step's one host sync: a finite plant state and (check_actions) a finite action.
+        ok = torch.isfinite(self.sim.state).all()
+        if self.check_actions:
+            ok = ok & torch.isfinite(action).all()
+        if not bool(ok):
+            if self.check_actions:
+                self._validate_action(action)  # a NaN/inf action: say so
             raise NonFiniteStateError(self._diverged_message(wrench))
         self.fin_command = cmd
         self.step_count = self.step_count + 1
