@@ -129,7 +129,7 @@ def loop_rates(cfg_overrides: list[str], algo: str, frames: int) -> dict[str, fl
         with (Path(run_dir) / "metrics.csv").open(newline="") as f:
             last = list(csv.DictReader(f))[-1]
     return {"loop updates/s": float(last["perf/updates_per_s"]),
-            "loop frames/s": float(last["perf/frames_per_s"])}
+            "loop frames/s": float(last["perf/fps"])}
 
 
 LOOP_OVERRIDES = ["logger=none", "logger.progress_bar=false", "eval.enabled=false",
