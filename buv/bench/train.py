@@ -128,7 +128,7 @@ def loop_rates(cfg_overrides: list[str], algo: str, frames: int) -> dict[str, fl
         train(cfg, run_dir)
         with (Path(run_dir) / "metrics.csv").open(newline="") as f:
             last = list(csv.DictReader(f))[-1]
-    return {"loop updates/s": float(last["perf/updates_per_s"]),
+    return {"loop updates/s": float(last["perf/updates_fps"]),
             "loop frames/s": float(last["perf/fps"])}
 
 
