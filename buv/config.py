@@ -59,15 +59,20 @@ class CollectorConfig:
 
 @dataclass
 class EvalConfig:
-    """Evaluation during training: the deterministic policy from the paper's four starts."""
+    """Evaluation during training (``buv.evaluation``): the deterministic policy on the validation
+    set -- ``validation_starts`` random starts inside the camera's view, drawn from the run's
+    ``validation`` seed stream, the same every evaluation. ``best.pt`` is chosen on it; results
+    are reported on other starts (``python -m buv.eval``: the paper's starts and a test set)."""
 
     enabled: bool = True  # evaluate (and keep best.pt) during training
     interval_frames: int = 5_000  # K [frames]: evaluate every K collected frames (and at the end)
-    hold_min: float = 0.95  # fraction of the steps after the first reach in tolerance that counts as holding
-    pid_baseline: bool = True  # also evaluate the PID supervisor once, for comparison (logged as pid/*)
+    validation_starts: int = 16  # episodes of the validation set (one vehicle each, run at once)
+    hold_min: float = 0.95  # success needs this hold fraction (steps in tolerance from the first reach on)
+    pid_baseline: bool = True  # also evaluate the PID supervisor once on the same set (logged as pid/*)
 
     def validate(self, prefix: str = "eval") -> None:
         integer(join(prefix, "interval_frames"), self.interval_frames, 1)
+        integer(join(prefix, "validation_starts"), self.validation_starts, 1)
         number(join(prefix, "hold_min"), self.hold_min, 0, 1)
 
 

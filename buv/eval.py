@@ -7,12 +7,20 @@ on named scenarios (``buv.experiments.scenarios``), with the Gompertz shaping of
     python -m buv.eval scenarios=all gompertz=both episodes=8
     python -m buv.eval scenarios=[state_disturbance,control_disturbance] checkpoint=...
     python -m buv.eval eval=table3 checkpoint=...              # a preset of conf/eval/
+    python -m buv.eval checkpoint=... test_starts=256 seed=1   # a bigger test set, other draws
+
+Every condition runs each controller on two start sets (``buv.evaluation``): the scenario's fixed
+starts (the paper's four for ``static``) and a held-out test set of ``test_starts`` (64) random
+starts inside the camera's view, drawn from the evaluation seed's ``test`` stream -- never the
+validation set that chose ``best.pt`` during training. Success rates come with a 95% Wilson
+interval; control steps average the reached episodes only, beside "reached k of n".
 
 Writes into its run dir (``runs/eval/<date>/<time>`` unless ``hydra.run.dir=...``):
-``metrics.json`` (per condition and controller: the aggregate metrics and a per-start table),
-``episodes.csv`` (one row per episode), ``summary.md`` (the metrics table) and the PNG plots
-(``fig07_paths_static.png``, ``fig12_body_static.png``, ...). Metric definitions: the docstring of
-``buv.experiments.rollout`` and ``docs/experiments.md``. Runs on CPU, offline.
+``metrics.json`` (per condition, start set and controller: the aggregate metrics, and a per-start
+table for the fixed starts), ``episodes.csv`` (one row per episode), ``summary.md`` (the metrics
+table) and the PNG plots of the fixed-start episodes (``fig07_paths_static.png``,
+``fig12_body_static.png``, ...). Metric definitions: ``buv.evaluation`` and
+``docs/experiments.md``. Runs on CPU, offline.
 """
 
 from __future__ import annotations
@@ -29,19 +37,14 @@ from typing import Any
 
 import torch
 
+from buv import evaluation
 from buv.control import PIDConfig
-from buv.envs import EnvConfig
-from buv.experiments.rollout import (
+from buv.experiments.controllers import (
     CheckpointLoadError,
     Controller,
-    episode_metrics,
-    episode_rows,
     expand_checkpoints,
     load_checkpoint_controller,
-    per_start,
     pid_controller,
-    run_controller,
-    summarize,
 )
 from buv.experiments.scenarios import (
     ScenarioError,
@@ -49,14 +52,15 @@ from buv.experiments.scenarios import (
     flatten_overrides,
     resolve_scenarios,
 )
+from buv.seeding import RunSeeds
 
 log = logging.getLogger("buv.eval")
 
 CONTROLLERS = ("auto", "pid", "checkpoint", "both")
-TABLE_COLUMNS = (("success_rate", "success", "{:.2f}"), ("control_steps", "control steps", "{:.1f}"),
-                 ("cumulative_reward", "cum. reward", "{:.2f}"), ("err_mean_mm", "err mean [mm]", "{:.1f}"),
+SETS = {"starts": "the scenario's fixed starts", "test": "held-out random starts"}
+TABLE_COLUMNS = (("cumulative_reward", "cum. reward", "{:.2f}"), ("err_mean_mm", "err mean [mm]", "{:.1f}"),
                  ("err_p95_mm", "err p95 [mm]", "{:.1f}"), ("in_view_fraction", "in view", "{:.2f}"),
-                 ("lost_episodes", "lost", "{:d}"), ("episodes", "episodes", "{:d}"))
+                 ("lost_episodes", "lost", "{:d}"))
 
 
 class EvalError(ValueError):
@@ -75,7 +79,9 @@ class EvalRunConfig:
     gompertz: Any = False  # false | true | both: eq. 21's deployment shaping on the executed action
     episodes: int | None = None  # repeats per start (None: the scenario's default)
     max_steps: int | None = None  # [control steps] episode length (None: the scenario's)
-    seed: int = 0  # env seed: every controller sees the same disturbance draws
+    seed: int = 0  # evaluation seed: the env seeds of the fixed-start set (stream "starts") and of the test set (stream "test"); every controller sees the same draws
+    test_starts: int = 64  # held-out random starts inside the camera's view per condition (0: none)
+    hold_min: float = 0.95  # success needs this hold fraction (buv.evaluation)
     device: str = "cpu"
     pid: PIDConfig = field(default_factory=PIDConfig)  # the PID baseline's gains (eq. 17)
     env: dict[str, Any] = field(default_factory=dict)  # extra env overrides (dotted keys), applied last
@@ -103,6 +109,11 @@ class EvalRunConfig:
             raise EvalError(f"checkpoint_name={self.checkpoint_name!r} is not allowed: best or last")
         if self.controller in ("checkpoint", "both") and not self.checkpoint:
             raise EvalError(f"controller={self.controller} needs checkpoint=<run dir or .pt file>")
+        if not (isinstance(self.test_starts, int) and self.test_starts >= 0):
+            raise EvalError(f"test_starts={self.test_starts!r} is not allowed: test_starts must "
+                            "be an integer >= 0 (0: no test set)")
+        if not 0 <= self.hold_min <= 1:
+            raise EvalError(f"hold_min={self.hold_min!r} is not allowed: hold_min must be in [0, 1]")
         for key in ("episodes", "max_steps"):
             v = getattr(self, key)
             if v is not None and not (isinstance(v, int) and v >= 1):
@@ -161,18 +172,57 @@ def write_csv(path: Path, rows: list[dict]) -> None:
         w.writerows(rows)
 
 
+def _cell(v, fmt: str) -> str:
+    return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else fmt.format(v)
+
+
 def markdown_table(conditions: dict) -> str:
-    head = "| condition | controller | " + " | ".join(c[1] for c in TABLE_COLUMNS) + " |"
-    lines = [head, "|" + "---|" * (len(TABLE_COLUMNS) + 2)]
+    """One row per condition, controller and start set: success with its 95% Wilson interval,
+    "reached k of n" beside the control steps of the reached episodes (the others are censored),
+    then the other aggregates."""
+    head = ("| condition | controller | starts | success [95% CI] | reached | control steps "
+            "(reached) | " + " | ".join(c[1] for c in TABLE_COLUMNS) + " |")
+    lines = [head, "|" + "---|" * (len(TABLE_COLUMNS) + 6)]
     for cond, data in conditions.items():
-        for label, res in data["results"].items():
-            cells = []
-            for key, _, fmt in TABLE_COLUMNS:
-                v = res.get(key)
-                cells.append("-" if v is None or (isinstance(v, float) and not math.isfinite(v))
-                             else fmt.format(v))
-            lines.append(f"| {cond} | {label} | " + " | ".join(cells) + " |")
+        for set_name in SETS:
+            for label, res in data.get(set_name, {}).items():
+                success = (f"{res['success_rate']:.2f} [{_cell(res['success_low'], '{:.2f}')}, "
+                           f"{_cell(res['success_high'], '{:.2f}')}]")
+                cells = [_cell(res.get(key), fmt) for key, _, fmt in TABLE_COLUMNS]
+                lines.append(f"| {cond} | {label} | {set_name} | {success} | {res['reached']} of "
+                             f"{res['episodes']} | {_cell(res['control_steps'], '{:.1f}')} | "
+                             + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def episode_rows(ep: evaluation.Episodes, metrics: dict, **fixed) -> list[dict]:
+    """One dict per episode (the rows of ``episodes.csv``), ``fixed`` columns first."""
+    rows = []
+    keys = [k for k in metrics if not k.startswith("_")]
+    for i in range(ep.num):
+        row = dict(fixed)
+        row.update({"episode": i, "start_x_mm": round(float(ep.starts_mm[i, 0]), 3),
+                    "start_y_mm": round(float(ep.starts_mm[i, 1]), 3), "repeat": int(ep.repeat[i])})
+        for k in keys:
+            v = metrics[k][i]
+            row[k] = bool(v) if v.dtype == torch.bool else (
+                int(v) if not v.is_floating_point() else round(float(v), 6))
+        rows.append(row)
+    return rows
+
+
+def per_start(ep: evaluation.Episodes, metrics: dict) -> list[dict]:
+    """Per fixed start (over its repeats): Table III's columns (cumulative reward, control steps
+    of the reached repeats), success and how many repeats reached."""
+    out = []
+    for s in torch.unique(ep.start_index).tolist():
+        sel = ep.start_index == s
+        agg = evaluation.summarize({k: v[sel] for k, v in metrics.items()})
+        x, y = ep.starts_mm[sel][0].tolist()
+        out.append({"start_mm": [x, y], **{k: agg[k] for k in (
+            "episodes", "success_rate", "reached", "control_steps", "cumulative_reward",
+            "err_mean_mm", "lost_episodes")}})
+    return out
 
 
 def evaluate(cfg: EvalRunConfig, out_dir: str | Path) -> dict:
@@ -187,6 +237,7 @@ def evaluate(cfg: EvalRunConfig, out_dir: str | Path) -> dict:
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     extra = flatten_overrides(dict(cfg.env or {}))
+    seeds = RunSeeds(cfg.seed)
     rows: list[dict] = []
     conditions: dict[str, dict] = {}
     plots: list[str] = []
@@ -194,8 +245,8 @@ def evaluate(cfg: EvalRunConfig, out_dir: str | Path) -> dict:
         for g in cfg.gompertz_modes():
             cond = condition_name(sc, g)
             repeats = cfg.episodes or sc.repeats
-            runs, results, starts = {}, {}, {}
-            env_cfg0: EnvConfig | None = None
+            runs, results, tests, starts = {}, {}, {}, {}
+            env_cfg0 = None
             for ctl in controllers:
                 try:
                     env_cfg = sc.env_config(ctl.base_env, gompertz=g, max_steps=cfg.max_steps,
@@ -204,28 +255,41 @@ def evaluate(cfg: EvalRunConfig, out_dir: str | Path) -> dict:
                     raise EvalError(f"scenario {sc.name}: {err}") from err
                 env_cfg0 = env_cfg0 or env_cfg
                 n = len(env_cfg.task.start.fixed_mm) * repeats  # vehicle i -> start i % len
-                ep = run_controller(ctl, env_cfg, n, cfg.seed, cfg.device)
-                m = episode_metrics(ep)
-                runs[ctl.label] = ep
-                starts[ctl.label] = per_start(ep, m)
-                results[ctl.label] = {**summarize(m), "per_start": starts[ctl.label]}
-                rows.extend(episode_rows(ep, m, controller=ctl.label, scenario=sc.name, gompertz=g,
-                                         condition=cond, seed=cfg.seed))
+                sets = {"starts": (env_cfg, n)}
+                if cfg.test_starts:
+                    sets["test"] = (evaluation.random_starts(env_cfg), cfg.test_starts)
+                for set_name, (ec, num) in sets.items():
+                    policy, transforms = ctl.build(ec)  # fresh transforms: one env each
+                    ep, m = evaluation.run(policy, ec, num, seeds.seed(set_name),
+                                           hold_min=cfg.hold_min, device=cfg.device,
+                                           transforms=transforms)
+                    rows.extend(episode_rows(ep, m, controller=ctl.label, scenario=sc.name,
+                                             gompertz=g, condition=cond, set=set_name,
+                                             seed=cfg.seed))
+                    if set_name == "starts":
+                        runs[ctl.label] = ep
+                        starts[ctl.label] = per_start(ep, m)
+                        results[ctl.label] = {**evaluation.summarize(m),
+                                              "per_start": starts[ctl.label]}
+                    else:
+                        tests[ctl.label] = evaluation.summarize(m)
             conditions[cond] = {"scenario": sc.name, "gompertz": g, "description": sc.description,
-                                "episodes": n, "max_steps": cfg.max_steps or sc.max_steps,
+                                "episodes": n, "test_episodes": cfg.test_starts,
+                                "max_steps": cfg.max_steps or sc.max_steps,
                                 "env_overrides": sc.env_overrides(g, cfg.max_steps) | extra,
-                                "results": results}
+                                "starts": results, "test": tests}
             if cfg.plots:
                 from buv.experiments.plots import plot_condition
 
                 assert env_cfg0 is not None
                 files = plot_condition(runs, sc, cond, out_dir, starts, cfg.plot_episode,
                                        env_cfg0.task.tolerance_mm,
-                                       tuple(env_cfg0.task.workspace_center_mm))
+                                       tuple(env_cfg0.task.workspace_center_mm),
+                                       max_steps=env_cfg0.task.max_steps)
                 plots.extend(p.name for p in files)
-            log.info("%s: %s", cond, ", ".join(
-                f"{k} success {v['success_rate']:.2f} steps {v['control_steps']} "
-                f"reward {v['cumulative_reward']:.1f}" for k, v in results.items()))
+            for set_name, res in (("starts", results), ("test", tests)):
+                for label, r in res.items():
+                    log.info("%s, %s, %s: %s", cond, label, set_name, evaluation.summary_line(r))
     summary = {
         "config": _clean(_config_dict(cfg)),
         "controllers": {c.label: _clean({"kind": c.kind, **c.info}) for c in controllers},
@@ -237,9 +301,12 @@ def evaluate(cfg: EvalRunConfig, out_dir: str | Path) -> dict:
     write_csv(out_dir / "episodes.csv", rows)
     table = markdown_table(summary["conditions"])
     (out_dir / "summary.md").write_text(
-        "# buv.eval\n\nMetric definitions: docs/experiments.md. Control steps: mean over reached "
-        "episodes; tracking error: over the steps from the first reach on, pooled.\n\n"
-        + table + "\n")
+        "# buv.eval\n\nMetric definitions: buv.evaluation and docs/experiments.md. starts: the "
+        "scenario's fixed starts; test: held-out random starts inside the camera's view. Success: "
+        f"reached, held (>= {cfg.hold_min} of the steps from the first reach on) and never lost, "
+        "with its 95% Wilson interval. Control steps: mean over the reached episodes (the others "
+        "are censored: counted in 'reached', never averaged). Tracking error: over the steps from "
+        "the first reach on, pooled.\n\n" + table + "\n")
     log.info("wrote %s (metrics.json, episodes.csv, summary.md, %d plots)\n%s", out_dir,
              len(plots), table)
     return summary

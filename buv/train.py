@@ -9,7 +9,8 @@ with or without the PID supervisor) on the batched BUV env, configured by Hydra
     python -m buv.train resume=runs/2025-01-01/12-00-00 # continue a stopped run in its run dir
 
 Outputs, in Hydra's run dir: ``.hydra/``, ``train.log``, ``metrics.csv``, ``checkpoints/last.pt``
-and ``best.pt`` (the policy with the best evaluation so far), ``wandb/`` (offline unless
+and ``best.pt`` (the policy with the best evaluation so far on the validation set of
+``eval.validation_starts`` seeded random starts, ``buv.evaluation``), ``wandb/`` (offline unless
 ``logger.mode=online``).
 
 Faults: Ctrl-C (SIGINT) or SIGTERM (Slurm's warning before a kill) writes ``last.pt`` and exits
@@ -32,6 +33,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from buv import evaluation
 from buv.algorithms import Learner, get_algorithm
 from buv.config import ConfigError, TrainConfig, load_config, to_container
 from buv.control import make_pid
@@ -51,7 +53,6 @@ from buv.training.checkpoint import (
     save_training_state,
 )
 from buv.training.collect import WarmupPolicy, make_collector, make_train_env
-from buv.training.evaluate import evaluate_pid, evaluate_policy, summary
 from buv.training.logging import MetricsCSV, MetricWindow, make_logger, run_name
 from buv.training.rundir import RunDirBusy, RunDirLock, check_fresh_run_dir, check_resume_config
 
@@ -112,8 +113,11 @@ def train(cfg: TrainConfig, run_dir: str | Path, checkpoint: dict | None = None,
     seeds = RunSeeds(cfg.seed)
     torch.manual_seed(seeds.seed("torch"))  # network initialisation, SAC's and TD3's sampling
     np.random.seed(seeds.seed("numpy") % 2**32)  # for any library path that still reads it
-    run_dir, eval_seed = Path(run_dir), seeds.seed("eval")
+    run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
+    validate = partial(evaluation.run, env_cfg=evaluation.random_starts(cfg.env),  # best.pt's set
+                       num_episodes=cfg.eval.validation_starts, seed=seeds.seed("validation"),
+                       hold_min=cfg.eval.hold_min, device=cfg.device)
     pid = make_pid(cfg.pid, cfg.env.sim, cfg.env.task) if cfg.needs_pid else None
     env = make_train_env(cfg.num_envs, cfg.env, pid, cfg.device, seed=cfg.seed)
     algorithm = get_algorithm(cfg.algo.name)
@@ -129,9 +133,10 @@ def train(cfg: TrainConfig, run_dir: str | Path, checkpoint: dict | None = None,
                             generator=seeds.torch_generator("replay", cfg.device))
     collector = make_collector(env, behaviour, cfg.collector.frames_per_batch, -1, cfg.device)
     window = MetricWindow()
-    pid_stats = None
-    if cfg.eval.enabled and cfg.eval.pid_baseline:
-        pid_stats = evaluate_pid(cfg.pid, cfg.env, cfg.eval.hold_min, cfg.device, eval_seed)
+    pid_eval = None
+    if cfg.eval.enabled and cfg.eval.pid_baseline:  # the PID on the same validation set
+        baseline = make_pid(cfg.pid, cfg.env.sim, cfg.env.task, out_key="action")
+        pid_eval = validate(baseline, transforms=[baseline.make_primer()])[1]
     counters = {"frames": 0, "episodes": 0, "wall_time": 0.0, "best_score": None,
                 "run_name": run_name(default_name(cfg), to_container(cfg), run_dir)}
     if checkpoint is not None:  # last: building the above drew random numbers
@@ -146,10 +151,11 @@ def train(cfg: TrainConfig, run_dir: str | Path, checkpoint: dict | None = None,
                  f" (dropped {dropped} metrics.csv rows logged after it)" if dropped else "")
     logger = make_logger(cfg.logger, run_dir, counters["run_name"], to_container(cfg),
                          cfg.total_frames, counters["frames"])
-    if pid_stats is not None:
+    if pid_eval is not None:
         if checkpoint is None:
-            logger.log(pid_stats.metrics(prefix="pid/"), step=0)
-        log.info("PID baseline: %s", summary(pid_stats))
+            logger.log(eval_metrics(pid_eval, "pid/"), step=0)
+        log.info("PID baseline (validation set): %s",
+                 evaluation.summary_line(evaluation.summarize(pid_eval)))
 
     def save(name: str, **extra):
         return save_training_state(
@@ -160,7 +166,7 @@ def train(cfg: TrainConfig, run_dir: str | Path, checkpoint: dict | None = None,
         return save(LAST, eval=metrics, resume=resume_state(
             rb=rb, env=env, collector=collector, window=window, warmup=behaviour))
 
-    frames, stats, metrics = counters["frames"], None, {}
+    frames, metrics = counters["frames"], {}
     next_eval, next_ckpt, next_log = (_next(frames, k) for k in (
         cfg.eval.interval_frames, cfg.checkpoint.interval_frames, cfg.logger.interval_frames))
     start, saved_at = time.perf_counter() - counters["wall_time"], time.monotonic()
@@ -193,13 +199,14 @@ def train(cfg: TrainConfig, run_dir: str | Path, checkpoint: dict | None = None,
                                 wall_time=time.perf_counter() - start)
                 done = frames >= cfg.total_frames
                 if cfg.eval.enabled and (frames >= next_eval or done):         # the deterministic policy
-                    stats, metrics = evaluate_policy(cfg.env, actor, cfg.eval.hold_min, cfg.device,
-                                                     eval_seed, baseline=pid_stats)
+                    val = validate(actor)[1]
+                    metrics = eval_metrics(val, "eval/", baseline=pid_eval)
                     logger.log(metrics, step=frames)
                     log.info("eval @ %d frames (%.0f s): %s", frames, counters["wall_time"],
-                             summary(stats))
-                    if counters["best_score"] is None or stats.score() > tuple(counters["best_score"]):
-                        counters["best_score"] = list(stats.score())
+                             evaluation.summary_line(evaluation.summarize(val)))
+                    score = list(evaluation.selection_score(val))  # model selection: validation set
+                    if counters["best_score"] is None or score > list(counters["best_score"]):
+                        counters["best_score"] = score
                         save(BEST, eval=metrics)
                     next_eval = _next(frames, cfg.eval.interval_frames)
                 if frames >= next_log or done:
@@ -224,12 +231,27 @@ def train(cfg: TrainConfig, run_dir: str | Path, checkpoint: dict | None = None,
     finally:
         collector.shutdown()
         logger.close()
-    log.info("done: %d frames, %d updates in %.0f s; final eval %s", frames, learner.num_updates,
-             counters["wall_time"], summary(stats))
+    log.info("done: %d frames, %d updates in %.0f s; last eval success %s", frames,
+             learner.num_updates, counters["wall_time"], metrics.get("eval/success_rate", "-"))
     return metrics
 
 
 # --- helpers of the loop ---------------------------------------------------------------------------
+EVAL_KEYS = ("success_rate", "success_low", "success_high", "reach_rate", "hold_fraction",
+             "control_steps", "control_steps_max", "lost_episodes", "cumulative_reward",
+             "err_mean_mm", "episodes")
+
+
+def eval_metrics(episodes: dict, prefix: str, baseline: dict | None = None) -> dict[str, float]:
+    """The logged figures of one evaluation (``buv.evaluation.summarize``; control steps over the
+    reached episodes), with ``beats_pid_rate`` when the PID's episodes on the same set are given."""
+    s = evaluation.summarize(episodes)
+    out = {prefix + k: float(s[k]) for k in EVAL_KEYS}
+    if baseline is not None:
+        out[prefix + "beats_pid_rate"] = float(evaluation.beats(episodes, baseline).float().mean())
+    return out
+
+
 def _next(frames: int, interval: int) -> int:
     return (frames // interval + 1) * interval
 

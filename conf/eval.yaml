@@ -17,7 +17,9 @@ scenarios: [static]       # a name, a list, or all
 gompertz: false           # false | true | both (eq. 21 shaping on the executed frequencies)
 episodes: null            # repeats per start; null = the scenario's default
 max_steps: null           # episode length [control steps]; null = the scenario's default
-seed: 0
+seed: 0                   # the fixed-start and test sets' env seeds derive from it (buv.seeding)
+test_starts: 64           # held-out random starts per condition (0: none)
+hold_min: 0.95            # success needs this hold fraction
 device: cpu
 plots: true
 plot_episode: 0           # the episode whose fin frequencies are plotted

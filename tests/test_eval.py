@@ -15,20 +15,20 @@ import numpy as np
 import pytest
 import torch
 
+from buv import evaluation
 from buv.control import PIDConfig
 from buv.eval import EvalError, EvalRunConfig, evaluate, load_eval_config
+from buv.evaluation import episode_metrics, summarize
 from buv.experiments import (
     SCENARIOS,
     CheckpointLoadError,
     ScenarioError,
-    episode_metrics,
     get_scenario,
     load_checkpoint_controller,
     pid_controller,
     resolve_scenarios,
-    run_controller,
-    summarize,
 )
+from buv.seeding import RunSeeds
 
 ROOT = Path(__file__).resolve().parents[1]
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -64,6 +64,11 @@ def make_tiny_sweep(base: Path) -> Path:
 @pytest.fixture(scope="session")
 def tiny_sweep(tmp_path_factory) -> Path:
     return make_tiny_sweep(tmp_path_factory.getbasetemp())
+
+
+def run_controller(ctl, env_cfg, n: int, seed: int):
+    policy, transforms = ctl.build(env_cfg)
+    return evaluation.run(policy, env_cfg, n, seed, transforms=transforms)[0]
 
 
 def _check_png(path: Path) -> None:
@@ -115,21 +120,73 @@ def test_unknown_scenario_lists_the_known_ones():
 
 
 # --- rollout and metrics ------------------------------------------------------------------------
-def test_pid_static_matches_the_training_evaluation():
-    """The eval's batched rollout gives the training loop's figures for the same policy and starts."""
-    from buv.training.evaluate import run_episodes
+def test_outcome_definitions_by_hand():
+    """reached, control steps, hold (from the reach step on), lost and success from the last
+    step's counters, with the censoring of unreached episodes."""
+    from tensordict import TensorDict
 
-    sc = get_scenario("static")
-    ec = sc.env_config(None)
-    ep = run_controller(pid_controller(), ec, 4, seed=0)
-    m = episode_metrics(ep)
-    pid = pid_controller().build(ec)[0]
-    env = __import__("buv").make_env(4, cfg=ec, seed=0, transforms=[pid.make_primer()])
-    stats = run_episodes(env, pid)
-    assert torch.equal(m["reached"], stats.reached)
-    assert torch.equal(m["control_steps"][m["reached"]].long(), stats.control_steps[stats.reached])
-    torch.testing.assert_close(m["cumulative_reward"], stats.reward)
-    assert m["success"].all() and not m["lost"].any()
+    last = TensorDict({
+        "reached": torch.tensor([[True], [True], [True], [False], [True]]),
+        "steps_to_reach": torch.tensor([[20], [20], [200], [-1], [30]]),
+        "steps_in_tolerance": torch.tensor([[181], [170], [1], [0], [40]]),
+        "step_count": torch.tensor([[200], [200], [200], [200], [80]]),
+        "terminated": torch.tensor([[False], [False], [False], [False], [True]]),
+    }, batch_size=[5])
+    o = evaluation.outcome(last, hold_min=0.95)
+    assert o["reached"].tolist() == [True, True, True, False, True]
+    assert o["control_steps"][:3].tolist() == [20.0, 20.0, 200.0]
+    assert math.isnan(o["control_steps"][3])  # censored, not 0
+    torch.testing.assert_close(o["hold_fraction"], torch.tensor([1.0, 170 / 181, 1.0, 0.0, 40 / 51]))
+    assert o["lost"].tolist() == [False, False, False, False, True]
+    assert o["success"].tolist() == [True, False, True, False, False]
+    assert evaluation.outcome(last, hold_min=0.0)["success"].tolist() == [True, True, True, False,
+                                                                          False]
+
+
+def test_wilson_interval_against_the_formula():
+    # reference values: statsmodels' proportion_confint(k, n, method="wilson")
+    lo, hi = evaluation.wilson_interval(0, 4)
+    assert lo == 0.0 and hi == pytest.approx(0.4898908, abs=1e-6)  # z^2 / (n + z^2)
+    lo, hi = evaluation.wilson_interval(64, 64)
+    assert hi == 1.0 and lo == pytest.approx(0.9433759, abs=1e-6)  # n / (n + z^2)
+    lo, hi = evaluation.wilson_interval(30, 60)
+    assert (lo, hi) == (pytest.approx(0.3773502, abs=1e-6), pytest.approx(0.6226498, abs=1e-6))
+    assert all(math.isnan(v) for v in evaluation.wilson_interval(0, 0))
+
+
+def test_rollout_freezes_finished_episodes_and_counts_the_lost():
+    """A spinning policy loses the target: each episode ends at its own step, its records after
+    that repeat its last step, and it is lost, unreached and censored."""
+    from tensordict.nn import TensorDictModule
+
+    class Spin(torch.nn.Module):
+        def forward(self, obs):
+            return torch.tensor([1.0, -1.0]).expand(*obs.shape[:-1], 2)
+
+    ec = evaluation.fixed_starts(get_scenario("static").env_config(None))
+    ep, m = evaluation.run(TensorDictModule(Spin(), ["observation"], ["action"]), ec, 4, seed=0)
+    assert m["lost"].all() and not m["reached"].any() and not m["success"].any()
+    assert torch.isnan(m["control_steps"]).all()
+    length = m["length"]
+    assert (length < 200).all() and ep.traj.batch_size[1] == int(length.max())
+    count = ep.traj["step_count"].squeeze(-1)
+    for i in range(4):
+        assert count[i, int(length[i]) - 1] == length[i]
+        assert (count[i, int(length[i]) - 1:] == length[i]).all()  # frozen after the end
+    s = summarize(m)
+    assert s["reached"] == 0 and math.isnan(s["control_steps"]) and s["lost_episodes"] == 4
+
+
+def test_random_start_sets_are_in_view_and_seeded():
+    ec = evaluation.random_starts(get_scenario("static").env_config(None, max_steps=5))
+    pid = pid_controller()
+    a = run_controller(pid, ec, 64, seed=RunSeeds(0).seed("test"))
+    b = run_controller(pid, ec, 64, seed=RunSeeds(0).seed("test"))
+    v = run_controller(pid, ec, 64, seed=RunSeeds(0).seed("validation"))
+    assert torch.equal(a.starts_mm, b.starts_mm)
+    assert not torch.isclose(a.starts_mm, v.starts_mm).all(-1).any()  # no start shared
+    assert a.initial["target_body"][..., 0].gt(0).all()  # in front of the camera
+    assert (a.starts_mm[:, 0] >= 200).all() and (a.starts_mm[:, 0] <= 1000).all()
 
 
 def test_tracking_error_by_hand():
@@ -196,20 +253,25 @@ def test_perturbed_parameters_change_the_outcome():
 # --- the evaluate() entry point --------------------------------------------------------------------
 def test_evaluate_pid_writes_metrics_csv_and_plots(tmp_path):
     cfg = EvalRunConfig(controller="pid", scenarios=["static", "control_disturbance"],
-                        gompertz="both", episodes=2, max_steps=60)
+                        gompertz="both", episodes=2, max_steps=60, test_starts=8)
     res = evaluate(cfg, tmp_path)
     data = json.loads((tmp_path / "metrics.json").read_text())
     assert data == json.loads(json.dumps(res))
     assert set(data["conditions"]) == {"static", "static-gompertz", "control_disturbance",
                                        "control_disturbance-gompertz"}
-    static = data["conditions"]["static"]["results"]["pid"]
-    for key in ("success_rate", "control_steps", "cumulative_reward", "err_mean_mm", "err_p95_mm",
-                "in_view_fraction", "lost_episodes", "per_start"):
+    static = data["conditions"]["static"]["starts"]["pid"]
+    for key in ("success_rate", "success_low", "success_high", "reached", "control_steps",
+                "cumulative_reward", "err_mean_mm", "err_p95_mm", "in_view_fraction",
+                "lost_episodes", "per_start"):
         assert key in static
     assert len(static["per_start"]) == 4
+    test = data["conditions"]["static"]["test"]["pid"]
+    assert test["episodes"] == 8 and 0 <= test["success_low"] <= test["success_rate"]
     with (tmp_path / "episodes.csv").open() as f:
         rows = list(csv.DictReader(f))
-    assert len(rows) == 2 * (4 * 2 + 2 * 2)  # per shaping: static 4 starts x 2, control 2 x 2
+    # per shaping: static 4 starts x 2, control 2 x 2, and 8 test starts per condition
+    assert len(rows) == 2 * (4 * 2 + 2 * 2 + 2 * 8)
+    assert sum(r["set"] == "test" for r in rows) == 4 * 8
     assert {"controller", "scenario", "gompertz", "success", "control_steps", "cumulative_reward",
             "err_mean_mm", "err_p95_mm", "in_view_fraction", "lost", "start_x_mm"} <= set(rows[0])
     assert "control_disturbance_steps" in rows[-1]
@@ -221,23 +283,27 @@ def test_evaluate_pid_writes_metrics_csv_and_plots(tmp_path):
         assert expected in names
     for p in tmp_path.glob("*.png"):
         _check_png(p)
-    assert "| static | pid |" in (tmp_path / "summary.md").read_text()
+    md = (tmp_path / "summary.md").read_text()
+    assert "| static | pid | starts | 1.00 [0.68, 1.00] | 8 of 8 | 25.5 |" in md  # 2 repeats x 4 starts
+    assert "| static | pid | test |" in md
 
 
 def test_env_overrides_nested_and_dotted(tmp_path):
     cfg = EvalRunConfig(env={"task.start.fixed_mm": [[300.0, -200.0]], "task": {"lost_time": 3.0}},
-                        max_steps=20, plots=False, episodes=2)
+                        max_steps=20, plots=False, episodes=2, test_starts=0)
     res = evaluate(cfg, tmp_path)
     cond = res["conditions"]["static"]
     assert cond["env_overrides"]["task.lost_time"] == 3.0
     assert cond["episodes"] == 2
-    assert [r["start_mm"] for r in cond["results"]["pid"]["per_start"]] == [[300.0, -200.0]]
+    assert [r["start_mm"] for r in cond["starts"]["pid"]["per_start"]] == [[300.0, -200.0]]
+    assert cond["test"] == {}
     assert not list(tmp_path.glob("*.png"))
 
 
 def test_all_plot_kinds_for_every_scenario(tmp_path):
     """Every scenario's figures are valid PNGs (short episodes, one repeat)."""
-    evaluate(EvalRunConfig(controller="pid", scenarios="all", episodes=1, max_steps=12), tmp_path)
+    evaluate(EvalRunConfig(controller="pid", scenarios="all", episodes=1, max_steps=12,
+                           test_starts=2), tmp_path)
     pngs = sorted(tmp_path.glob("*.png"))
     assert len(pngs) == 5 * len(SCENARIOS)
     for p in pngs:
@@ -254,6 +320,10 @@ def test_config_errors(tmp_path):
         EvalRunConfig(controller="x").validate()
     with pytest.raises(EvalError, match="gompertz"):
         EvalRunConfig(gompertz="sometimes").validate()
+    with pytest.raises(EvalError, match="test_starts=-1"):
+        EvalRunConfig(test_starts=-1).validate()
+    with pytest.raises(EvalError, match="hold_min=2"):
+        EvalRunConfig(hold_min=2).validate()
     with pytest.raises(EvalError):
         load_eval_config({"no_such_key": 1})
     with pytest.raises(ScenarioError, match="known scenarios: static, line"):
@@ -282,8 +352,10 @@ def test_cli_default_run_and_error(tmp_path):
     assert proc.returncode == 0, proc.stderr[-3000:]
     data = json.loads((out / "metrics.json").read_text())
     assert list(data["conditions"]) == ["static"]
-    assert data["conditions"]["static"]["results"]["pid"]["success_rate"] == 1.0
-    assert data["wall_time_s"] < 30
+    static = data["conditions"]["static"]
+    assert static["starts"]["pid"]["success_rate"] == 1.0 and static["starts"]["pid"]["episodes"] == 4
+    assert static["test"]["pid"]["episodes"] == 64  # the default held-out test set
+    assert data["wall_time_s"] < 60
     for p in out.glob("*.png"):
         _check_png(p)
     proc = subprocess.run([sys.executable, "-m", "buv.eval", f"hydra.run.dir={tmp_path / 'bad'}",
@@ -299,26 +371,30 @@ def test_checkpoint_eval_on_a_real_sweep(tiny_sweep, tmp_path):
     ctl = load_checkpoint_controller(run0)
     assert ctl.kind == "checkpoint" and ctl.label == "ddpg-pid-s0"
     assert ctl.info["checkpoint"].endswith("best.pt")
-    # the static scenario reproduces the evaluation stored with best.pt by the training loop
+    # the validation set reproduces the evaluation stored with best.pt by the training loop
     stored = ctl.info["train_eval"]
-    ep = run_controller(ctl, get_scenario("static").env_config(ctl.base_env), 4, seed=0)
+    val = evaluation.random_starts(ctl.base_env)
+    ep = run_controller(ctl, val, 16, seed=RunSeeds(0).seed("validation"))
     m = episode_metrics(ep)
     assert m["cumulative_reward"].mean().item() == pytest.approx(
         stored["eval/cumulative_reward"], abs=1e-3)
     assert m["reached"].float().mean().item() == pytest.approx(stored["eval/reach_rate"])
+    assert stored["eval/episodes"] == 16
     # a .pt file and last.pt work too
     last = load_checkpoint_controller(run0 / "checkpoints" / "last.pt")
     assert last.info["checkpoint"].endswith("last.pt") and last.label == "ddpg-pid-s0-last"
     assert load_checkpoint_controller(run0, "last").info["checkpoint"].endswith("last.pt")
 
     # the whole sweep dir side by side with the PID, through evaluate()
-    cfg = EvalRunConfig(checkpoint=str(tiny_sweep), scenarios=["static"], max_steps=40)
+    cfg = EvalRunConfig(checkpoint=str(tiny_sweep), scenarios=["static"], max_steps=40,
+                        test_starts=4)
     res = evaluate(cfg, tmp_path)
-    labels = list(res["conditions"]["static"]["results"])
+    labels = list(res["conditions"]["static"]["starts"])
     assert labels == ["ddpg-pid-s0", "ddpg-nosup-s0", "ddpg-pid-s1", "ddpg-nosup-s1", "pid"]
+    assert list(res["conditions"]["static"]["test"]) == labels
     for p in tmp_path.glob("*.png"):
         _check_png(p)
     for label in labels:
-        r = res["conditions"]["static"]["results"][label]
+        r = res["conditions"]["static"]["starts"][label]
         assert r["episodes"] == 4 and (r["cumulative_reward"] is None or math.isfinite(
             r["cumulative_reward"]))

@@ -180,27 +180,25 @@ def test_first_step_has_no_derivative():
 
 
 # --- the key test: default gains reach and hold from the paper's four starts ---------------------
-def _reach_and_hold(in_tol: torch.Tensor):
-    """in_tol [N, T] -> (control steps to first reach [N], hold fraction after it [N])."""
-    t = in_tol.shape[1]
-    assert in_tol.any(1).all(), "the target never reached tolerance from some start"
-    first = in_tol.float().argmax(1)
-    after = torch.arange(t)[None] > first[:, None]
-    return first + 1, (in_tol & after).sum(1) / after.sum(1)
-
-
 def test_default_pid_reaches_and_holds_from_paper_starts():
+    from buv.envs import EnvConfig
+    from buv.evaluation import fixed_starts, run
+
     pid = PIDSupervisor(out_key="action")
-    env = paper_env(pid)
-    ro = env.rollout(200, policy=pid, break_when_any_done=False)
-    assert ro.shape == (4, 200)
-    assert not ro["next", "terminated"].any(), "an episode lost the target"
-    steps, hold = _reach_and_hold(ro["next", "in_tolerance"].squeeze(-1))
+    _, m = run(pid, fixed_starts(EnvConfig()), 4, seed=0, transforms=[pid.make_primer()])
+    assert not m["lost"].any(), "an episode lost the target"
     for k, (x, y) in enumerate(PAPER_STARTS):
-        assert steps[k] < 200, f"start ({x}, {y}) mm"
-        assert hold[k] >= 0.95, f"start ({x}, {y}) mm: hold {hold[k]:.3f} < 0.95"
-    # The batched evaluator of the tuner agrees with the TorchRL rollout.
+        assert m["reached"][k] and m["control_steps"][k] < 200, f"start ({x}, {y}) mm"
+        assert m["hold_fraction"][k] >= 0.95, f"start ({x}, {y}) mm: hold {m['hold_fraction'][k]:.3f}"
+    assert m["success"].all()
+    # The tuner's batched evaluator gives buv.evaluation's numbers (the same definitions).
     ev = evaluate(torch.tensor([PIDConfig().gains()]))
     assert bool(ev.valid[0])
-    torch.testing.assert_close(ev.steps[0], steps.float())
-    torch.testing.assert_close(ev.hold[0], hold.float())
+    torch.testing.assert_close(ev.steps[0], m["control_steps"])
+    torch.testing.assert_close(ev.hold[0], m["hold_fraction"])
+
+
+def test_tuner_marks_a_bad_gain_set_invalid():
+    ev = evaluate(torch.tensor([[0.0, 0.0, 0.0, 0.0, 0.0, 0.0], PIDConfig().gains()]), max_steps=60)
+    assert ev.valid.tolist() == [False, True]
+    assert torch.isinf(ev.steps[0]).all() and (ev.hold[0] == 0).all()

@@ -7,7 +7,8 @@ heading pi, target at the origin) and all candidates run together as one big bat
 ``BUVTrackingEnv`` with a per-vehicle gain tensor in ``PIDSupervisor``. A candidate is *valid* when,
 from every start, the target reaches tolerance (15 mm around P_c) within the 200-step episode, the
 episode is never terminated by losing the target, and after first reaching tolerance the target is
-in tolerance for >= 95% of the remaining steps. Valid candidates are ranked by the worst-case, then
+in tolerance for >= 95% of the remaining steps (``buv.evaluation``'s success, with its definitions
+of reached, control steps and hold fraction). Valid candidates are ranked by the worst-case, then
 the mean, number of control steps to first reach tolerance; ties go first to the sets that are
 still valid when their actions are quantised to the fins' 0.1 precision, then to the larger worst
 hold fraction, then to the smaller sum of gains. The search runs in stages:
@@ -17,7 +18,7 @@ hold fraction, then to the smaller sum of gains. The search runs in stages:
 3. three rounds of local multiplicative refinement of all six gains around the best sets so far.
 
 The control steps count from the reset: a first entry after the k-th env step counts k. The hold
-fraction is taken over the steps after that first entry.
+fraction is taken over the steps from that first entry on (``buv.evaluation``).
 """
 
 from __future__ import annotations
@@ -29,37 +30,39 @@ import time
 from dataclasses import dataclass, replace
 
 import torch
-from tensordict import TensorDict
+from torchrl.envs import TransformedEnv
 
 from buv.control.pid import GAIN_NAMES, PIDConfig, make_pid
 from buv.envs.task import TaskConfig
 from buv.envs.tracking import BUVTrackingEnv
+from buv.evaluation import HOLD_MIN, outcome
 from buv.sim import SimConfig
+from buv.transforms.metrics import KEYS as METRIC_KEYS
+from buv.transforms.metrics import TrackingMetrics
 
 NUM_STARTS = 4
-HOLD_MIN = 0.95
 MAX_STEPS = 200
 
 
 @dataclass
 class Evaluation:
     """Per candidate (rows) and start (columns): control steps to first reach tolerance (``inf``
-    if never), hold fraction after it, and whether the episode was ever terminated."""
+    if never), hold fraction from it on, whether the episode was ever terminated, success."""
 
     gains: torch.Tensor  # [G, 6]
     steps: torch.Tensor  # [G, 4] float (inf when never reached)
-    hold: torch.Tensor  # [G, 4] fraction of the steps after the first reach that are in tolerance
+    hold: torch.Tensor  # [G, 4] fraction of the steps from the first reach on that are in tolerance
     terminated: torch.Tensor  # [G, 4] bool
+    success: torch.Tensor  # [G, 4] bool: buv.evaluation's success (reached, held, never lost)
 
     @property
     def valid(self) -> torch.Tensor:
-        return (torch.isfinite(self.steps).all(-1) & (self.hold >= HOLD_MIN).all(-1)
-                & ~self.terminated.any(-1))
+        """[G] the candidate succeeds from every start."""
+        return self.success.all(-1)
 
     def cat(self, other: Evaluation) -> Evaluation:
-        return Evaluation(*(torch.cat((a, b)) for a, b in zip(
-            (self.gains, self.steps, self.hold, self.terminated),
-            (other.gains, other.steps, other.hold, other.terminated), strict=True)))
+        fields = ("gains", "steps", "hold", "terminated", "success")
+        return Evaluation(*(torch.cat((getattr(self, f), getattr(other, f))) for f in fields))
 
     def ranking(self, robust: torch.Tensor | None = None) -> torch.Tensor:
         """Indices of the valid candidates, best first: by worst-case, then mean, control steps;
@@ -107,31 +110,25 @@ def evaluate(gains: torch.Tensor, config: PIDConfig | None = None, sim: SimConfi
 def _evaluate_chunk(gains, config, sim, task, max_steps, quantized) -> Evaluation:
     g = gains.shape[0]
     n = g * NUM_STARTS  # vehicle i: candidate i // 4, start i % 4
-    env = BUVTrackingEnv(sim=sim, task=task, num_envs=n, seed=0, check_actions=False)
+    env = TransformedEnv(BUVTrackingEnv(sim=sim, task=task, num_envs=n, seed=0, check_actions=False),
+                         TrackingMetrics())
     pid = make_pid(config, sim, task, out_key="action",
                    gains=gains.repeat_interleave(NUM_STARTS, 0))
     td = env.reset()
     td.set("pid_state", torch.zeros(n, 5))
-    in_tol = torch.zeros(max_steps, n, dtype=torch.bool)
-    term = torch.zeros(n, dtype=torch.bool)
-    for t in range(max_steps):
+    term = torch.zeros(n, 1, dtype=torch.bool)
+    for _ in range(max_steps):
         pid(td)
         if quantized:
             td.set("action", quantize(td.get("action")))
         nxt = env._step(td)  # the raw hook: no per-step spec checks on this large batch
-        in_tol[t] = nxt.get("in_tolerance").squeeze(-1)
-        term |= nxt.get("terminated").squeeze(-1)
-        td = TensorDict({"target_body": nxt.get("target_body"),
-                         "pid_state": td.get(("next", "pid_state"))}, batch_size=[n])
-    reached = in_tol.any(0)
-    first = in_tol.float().argmax(0)  # index of the first step in tolerance
-    steps = torch.where(reached, first + 1.0, torch.full_like(first, math.inf, dtype=torch.float))
-    after = torch.arange(max_steps)[:, None] > first[None]
-    remaining = after.sum(0)
-    hold = torch.where(reached & (remaining > 0),
-                       (in_tol & after).sum(0) / remaining.clamp_min(1), torch.zeros(n))
-    return Evaluation(gains, steps.reshape(g, NUM_STARTS), hold.reshape(g, NUM_STARTS),
-                      term.reshape(g, NUM_STARTS))
+        term |= nxt.get("terminated")
+        td = nxt.select("target_body", *METRIC_KEYS).set("pid_state", td.get(("next", "pid_state")))
+    nxt.set("terminated", term)  # lost at any step (the env is never reset here)
+    o = outcome(nxt, HOLD_MIN)
+    steps = torch.nan_to_num(o["control_steps"], nan=math.inf)
+    return Evaluation(gains, *(x.reshape(g, NUM_STARTS) for x in (
+        steps, o["hold_fraction"], o["lost"], o["success"])))
 
 
 def grid(*axes) -> torch.Tensor:

@@ -1,19 +1,13 @@
-"""Evaluation experiments: named scenarios, the batched deterministic rollout and its metrics, and
-the paper-style plots used by ``python -m buv.eval`` (``buv.report`` aggregates training sweeps)."""
+"""Evaluation experiments: named scenarios, the controllers compared (the PID, trained checkpoints)
+and the paper-style plots used by ``python -m buv.eval``. The rollout and the metrics are
+``buv.evaluation``'s; ``buv.report`` aggregates training sweeps."""
 
-from buv.experiments.rollout import (
+from buv.experiments.controllers import (
     CheckpointLoadError,
     Controller,
-    Episodes,
-    episode_metrics,
-    episode_rows,
     expand_checkpoints,
     load_checkpoint_controller,
-    per_start,
     pid_controller,
-    rollout,
-    run_controller,
-    summarize,
 )
 from buv.experiments.scenarios import (
     SCENARIOS,
@@ -27,8 +21,7 @@ from buv.experiments.scenarios import (
 )
 
 __all__ = [
-    "CheckpointLoadError", "Controller", "Episodes", "SCENARIOS", "Scenario", "ScenarioError",
-    "condition_name", "episode_metrics", "episode_rows", "expand_checkpoints", "get_scenario",
-    "load_checkpoint_controller", "per_start", "pid_controller", "resolve_scenarios", "rollout",
-    "run_controller", "scenario_names", "scenario_table", "summarize",
+    "CheckpointLoadError", "Controller", "SCENARIOS", "Scenario", "ScenarioError",
+    "condition_name", "expand_checkpoints", "get_scenario", "load_checkpoint_controller",
+    "pid_controller", "resolve_scenarios", "scenario_names", "scenario_table",
 ]

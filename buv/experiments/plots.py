@@ -25,7 +25,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
-from buv.experiments.rollout import Episodes, _to_body  # noqa: E402
+from buv.evaluation import Episodes, to_body  # noqa: E402
 from buv.experiments.scenarios import Scenario  # noqa: E402
 
 START_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink")
@@ -156,7 +156,7 @@ def plot_body(runs: Mapping[str, Episodes], scenario: Scenario, condition: str,
 
 
 def _to_body0(ep: Episodes) -> torch.Tensor:
-    return _to_body(ep.initial["vehicle_pose"], ep.initial["target_world"])
+    return to_body(ep.initial["vehicle_pose"], ep.initial["target_world"])
 
 
 def plot_fins(runs: Mapping[str, Episodes], scenario: Scenario, condition: str,
@@ -215,43 +215,59 @@ def plot_reward(runs: Mapping[str, Episodes], scenario: Scenario, condition: str
     return _save(fig, Path(out_dir) / f"{fig_label}_reward_{condition}.png")
 
 
-def plot_bars(results: Mapping[str, list[dict]], condition: str, out_dir: str | os.PathLike) -> Path:
-    """Fig. 7(c-d) style: cumulative reward and control steps per controller, grouped by start.
-    ``results``: controller label -> its ``per_start`` rows."""
+def plot_bars(results: Mapping[str, list[dict]], condition: str, out_dir: str | os.PathLike,
+              max_steps: int = 200) -> Path:
+    """Fig. 7(c-d) layout: cumulative reward and control steps per controller, grouped by start.
+    ``results``: controller label -> its ``per_start`` rows. Control steps are the mean of the
+    reached repeats, labelled "k/n" when some repeats never reached; a start that no repeat
+    reached is censored: an empty hatched bar up to the episode length, never a 0-step bar."""
     labels = list(results)
     starts = [tuple(r["start_mm"]) for r in next(iter(results.values()))]
     x = np.arange(len(starts))
     w = 0.8 / max(len(labels), 1)
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.8), layout="constrained")
+    censored_drawn = False
     for c, label in enumerate(labels):
         rows = {tuple(r["start_mm"]): r for r in results[label]}
         color = CONTROLLER_COLORS[c % len(CONTROLLER_COLORS)]
-        for ax, key in zip(axes, ("cumulative_reward", "control_steps"), strict=True):
-            vals = [rows.get(s, {}).get(key, float("nan")) for s in starts]
-            ax.bar(x + (c - (len(labels) - 1) / 2) * w, np.nan_to_num(np.array(vals, float), nan=0.0),
-                   w, color=color, label=label)
+        xs = x + (c - (len(labels) - 1) / 2) * w
+        rewards = [rows.get(s, {}).get("cumulative_reward", float("nan")) for s in starts]
+        axes[0].bar(xs, np.nan_to_num(np.array(rewards, float)), w, color=color, label=label)
+        for xi, s in zip(xs, starts, strict=True):
+            r = rows.get(s, {})
+            steps, reached, n = r.get("control_steps"), r.get("reached", 0), r.get("episodes", 0)
+            if not reached or steps is None or not np.isfinite(steps):
+                axes[1].bar(xi, max_steps, w, fill=False, hatch="//", edgecolor=color,
+                            label="never reached (censored at the episode length)"
+                            if not censored_drawn else None)
+                censored_drawn = True
+                continue
+            axes[1].bar(xi, steps, w, color=color)
+            if reached < n:
+                axes[1].annotate(f"{reached}/{n}", (xi, steps), ha="center", va="bottom", fontsize=7)
     for ax, ylab in zip(axes, ("cumulative reward [-]", "control steps to reach [steps]"), strict=True):
         ax.set_xticks(x, [f"({a:.0f}, {b:.0f})" for a, b in starts])
         ax.set_xlabel("start position [mm]")
         ax.set_ylabel(ylab)
         ax.grid(alpha=0.3, axis="y")
     axes[0].legend(fontsize=7)
-    fig.suptitle(f"Fig. 7(c-d) style: total reward and control steps -- {condition} "
-                 "(unreached: 0 steps drawn)")
+    if censored_drawn:
+        axes[1].legend(fontsize=7)
+    fig.suptitle(f"Fig. 7(c-d) style: total reward and control steps -- {condition}")
     return _save(fig, Path(out_dir) / f"fig07cd_cost_steps_{condition}.png")
 
 
 def plot_condition(runs: Mapping[str, Episodes], scenario: Scenario, condition: str,
                    out_dir: str | os.PathLike, per_start: Mapping[str, list[dict]] | None = None,
                    episode: int = 0, tolerance_mm: float = 15.0,
-                   center_mm: tuple[float, float] = (400.0, 0.0)) -> list[Path]:
+                   center_mm: tuple[float, float] = (400.0, 0.0), max_steps: int = 200) -> list[Path]:
     """All the plots of one condition; returns the files written."""
     paths = [plot_paths(runs, scenario, condition, out_dir),
              plot_body(runs, scenario, condition, out_dir, tolerance_mm, center_mm),
              plot_fins(runs, scenario, condition, out_dir, episode),
              plot_reward(runs, scenario, condition, out_dir)]
     if per_start:
-        paths.append(plot_bars(per_start, condition, out_dir))
+        paths.append(plot_bars(per_start, condition, out_dir, max_steps))
     return paths
 
 

@@ -21,6 +21,8 @@ from tensordict import TensorDictBase
 from tqdm.auto import tqdm
 from tqdm.contrib.logging import logging_redirect_tqdm
 
+from buv.evaluation import outcome
+
 LOGGER_BACKENDS = ("wandb", "csv", "tensorboard", "none")
 WANDB_MODES = ("offline", "online", "disabled")
 
@@ -133,7 +135,8 @@ class RunLogger:
 
 class MetricWindow:
     """Accumulates the training figures between two log rows: the episodes that finished in each
-    batch (reward, success, control steps, hold, lost), the fraction of supervised actions, the
+    batch (reward, and ``buv.evaluation.outcome``'s success, reached, control steps, hold, lost:
+    control steps averaged over the reached ones), the fraction of supervised actions, the
     learner's metrics and priority statistics of each update, throughput. Kept as tensors: one
     host transfer per row, none in the hot loop."""
 
@@ -152,16 +155,12 @@ class MetricWindow:
     def add_batch(self, batch: TensorDictBase, hold_min: float) -> None:
         nxt = batch["next"]
         done = nxt["done"].squeeze(-1)
-        reached = nxt["reached"].squeeze(-1)[done].float()
-        first = nxt["steps_to_reach"].squeeze(-1)[done].float()
-        remaining = (nxt["step_count"].squeeze(-1)[done].float() - first + 1).clamp_min(1)
-        hold = torch.where(reached > 0, nxt["steps_in_tolerance"].squeeze(-1)[done] / remaining,
-                           torch.zeros_like(remaining))
-        lost = nxt["terminated"].squeeze(-1)[done].float()
-        success = reached * (hold >= hold_min).float() * (1 - lost)
-        steps = torch.where(reached > 0, first, torch.full_like(first, float("nan")))
-        self.episodes.append(torch.stack((nxt["episode_reward"].squeeze(-1)[done], success,
-                                          reached, steps, hold, lost), -1))
+        last = nxt.select("reached", "steps_to_reach", "steps_in_tolerance", "step_count",
+                          "terminated", "episode_reward")[done]
+        o = outcome(last, hold_min)  # buv.evaluation's definitions, on the finished episodes
+        self.episodes.append(torch.stack((last["episode_reward"].squeeze(-1), o["success"].float(),
+                                          o["reached"].float(), o["control_steps"],
+                                          o["hold_fraction"], o["lost"].float()), -1))
         self.supervised.append(batch["supervised"].float().mean())
         self.frames += batch.numel()
 
