@@ -1,0 +1,16 @@
+"""``python -m buv.report <sweep dir>``: aggregate a training multirun into ``report.md`` and figures.
+
+    python -m buv.train -m algo=ddpg,td3,sac supervision=pid,none seed=0,1,2,3,4
+    python -m buv.report runs/multirun/<date>/<time>            # writes report.md + figures there
+    python -m buv.report runs/multirun/<date>/<time> --last-k 5 --format pdf --out reports/fig7
+
+By job: ``runs`` finds and groups the runs of a sweep, ``stats`` holds the statistics (final
+scores over the last k evaluations, mean and IQM with stratified bootstrap CIs, probability of
+improvement, performance profiles -- rliable; Kaplan-Meier medians of the censored frames to a
+threshold -- scipy), ``figures`` draws, ``markdown`` writes ``report.md``, ``cli`` parses the command line.
+"""
+
+from buv.report.markdown import ReportConfig, build_report
+from buv.report.runs import ReportError, Run, find_runs
+
+__all__ = ["ReportConfig", "ReportError", "Run", "build_report", "find_runs"]

@@ -1,0 +1,5 @@
+import sys
+
+from buv.report.cli import main
+
+sys.exit(main())

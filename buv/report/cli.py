@@ -1,0 +1,48 @@
+"""The command line of ``python -m buv.report`` (see ``buv.report``): options -> ``ReportConfig``."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from pathlib import Path
+
+from buv.report.figures import FORMATS
+from buv.report.markdown import ReportConfig, build_report
+from buv.report.runs import ReportError
+
+log = logging.getLogger("buv.report")
+
+
+def main(argv: list[str] | None = None) -> int:
+    import torch
+
+    torch.set_num_threads(1)
+    d = ReportConfig()
+    p = argparse.ArgumentParser(prog="python -m buv.report",
+                                description="Aggregate a training multirun into report.md and figures.")
+    p.add_argument("sweep_dir", help="a multirun dir of python -m buv.train -m (or one run dir)")
+    p.add_argument("--threshold", type=float, default=d.threshold,
+                   help=f"score to reach for 'frames to threshold' ({d.threshold})")
+    p.add_argument("--metric", default=d.metric,
+                   help=f"metrics.csv column for the threshold, profiles, P(improvement) ({d.metric})")
+    p.add_argument("--last-k", type=int, default=d.last_k,
+                   help=f"a run's final score: the mean of its last k evaluations ({d.last_k})")
+    p.add_argument("--resamples", type=int, default=d.n_resamples,
+                   help=f"bootstrap resamples ({d.n_resamples})")
+    p.add_argument("--seed", type=int, default=d.seed, help="bootstrap seed (0)")
+    p.add_argument("--format", choices=FORMATS, default=d.format, help="figure format (png)")
+    p.add_argument("--titles", action="store_true", help="descriptive figure titles (off)")
+    p.add_argument("--out", default=None, help="output dir (default: the sweep dir)")
+    a = p.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    cfg = ReportConfig(threshold=a.threshold, metric=a.metric, last_k=a.last_k,
+                       n_resamples=a.resamples, seed=a.seed, out_dir=Path(a.out) if a.out else None,
+                       format=a.format, titles=a.titles)
+    try:
+        res = build_report(a.sweep_dir, cfg)
+    except ReportError as err:
+        print(f"report error: {err}", file=sys.stderr)
+        return 2
+    log.info("wrote %s (%d runs, figures: %s)", res["report"], res["runs"], ", ".join(res["figures"]))
+    return 0

@@ -1,0 +1,202 @@
+"""``build_report``: a sweep's ``report.md`` and figures, and the numbers behind them."""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from buv.report.figures import FORMATS, plot_curves, plot_final, plot_profiles
+from buv.report.runs import ReportError, Run, find_runs, groups_of
+from buv.report.stats import (
+    aggregate,
+    final_score,
+    km_median,
+    performance_profile,
+    probability_of_improvement,
+    speedup,
+    time_to_threshold,
+)
+
+EVAL_METRICS = (("eval/success_rate", "success rate", "{:.2f}"),
+                ("eval/control_steps", "control steps", "{:.1f}"),
+                ("eval/cumulative_reward", "cumulative reward", "{:.2f}"),
+                ("eval/hold_fraction", "hold fraction", "{:.2f}"))
+
+__all__ = ["EVAL_METRICS", "ReportConfig", "build_report"]
+
+
+@dataclass
+class ReportConfig:
+    """``python -m buv.report`` (every field is a command-line option)."""
+
+    threshold: float = 0.9  # evaluation score to reach for "frames to threshold"
+    metric: str = "eval/success_rate"  # the metrics.csv column of the threshold, the profiles and P(improvement)
+    last_k: int = 3  # a run's final score: the mean of its last k evaluations
+    n_resamples: int = 5000  # bootstrap resamples
+    seed: int = 0  # the bootstrap's seed (buv.seeding streams "report.*"): the report is deterministic
+    out_dir: Path | None = None  # default: the sweep dir
+    format: str = "png"  # figure format: png | pdf | svg
+    titles: bool = False  # descriptive figure titles (off: captions belong to the document)
+    extra: dict = field(default_factory=dict)
+
+    def validate(self) -> None:
+        if self.format not in FORMATS:
+            raise ReportError(f"format={self.format!r} is not allowed: format must be one of "
+                              f"{FORMATS}")
+        if not (isinstance(self.last_k, int) and self.last_k >= 1):
+            raise ReportError(f"last_k={self.last_k!r} is not allowed: last_k must be an integer "
+                              ">= 1")
+        if not (isinstance(self.n_resamples, int) and self.n_resamples >= 10):
+            raise ReportError(f"n_resamples={self.n_resamples!r} is not allowed: n_resamples must "
+                              "be an integer >= 10")
+
+
+def _arm(sup: bool | None) -> str:
+    return "pid" if sup else "none" if sup is not None else "?"
+
+
+def build_report(sweep_dir: str | Path, cfg: ReportConfig | None = None) -> dict:
+    """Write ``report.md`` and the figures into the sweep dir (or ``cfg.out_dir``); returns the
+    numbers: ``groups`` (per group and metric: the runs' final scores, mean and IQM estimates,
+    how many runs have a finite score), ``improvement`` (per pair of groups), ``threshold`` (per
+    algorithm and supervision arm: the censored times to the threshold and their KM medians),
+    ``speedup`` (per algorithm), ``figures``."""
+    cfg = cfg or ReportConfig()
+    cfg.validate()
+    runs = find_runs(sweep_dir)
+    out_dir = Path(cfg.out_dir or sweep_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    groups = groups_of(runs)
+    ns, seed, k = cfg.n_resamples, cfg.seed, cfg.last_k
+    result: dict = {"runs": len(runs), "groups": {}, "improvement": {}, "threshold": {},
+                    "speedup": {}}
+
+    lines = [f"# Training report: `{Path(sweep_dir)}`", "",
+             f"{len(runs)} runs in {len(groups)} configurations. A run's final score is the mean "
+             f"of its last {k} evaluations (the training loop's validation set). Over the seeds "
+             f"of a configuration: mean and IQM (interquartile mean) with 95% stratified "
+             f"bootstrap CIs (rliable, {ns} resamples, seeded). Control steps average the "
+             "reached validation episodes; a run none of whose last evaluations reached is "
+             "censored: counted in *reached*, left out of the estimate.", "",
+             f"## Final scores (mean of the last {k} evaluations of each run)", "",
+             "| configuration | seeds | frames | " + " | ".join(
+                 f"{n} (mean) | {n} (IQM)" for _, n, _ in EVAL_METRICS) + " |",
+             "|" + "---|" * (3 + 2 * len(EVAL_METRICS))]
+    scores = {g: {m: [final_score(r.evals().get(m, np.full(1, np.nan)), k) for r in rs]
+                  for m, _, _ in EVAL_METRICS} for g, rs in groups.items()}
+    estimates = {m: aggregate({g: scores[g][m] for g in groups}, ns, seed)
+                 for m, _, _ in EVAL_METRICS}
+    final_fig: dict = {}
+    for label, rs in groups.items():
+        frames = [float(r.evals()["frames"][-1]) for r in rs]
+        row = {"seeds": [r.seed for r in rs], "frames": frames}
+        cells, final_fig[label] = [], {}
+        for metric, _, spec in EVAL_METRICS:
+            vals = scores[label][metric]
+            m, q = estimates[metric][label]["mean"], estimates[metric][label]["iqm"]
+            reached = sum(math.isfinite(v) for v in vals)
+            row[metric] = {"values": vals, "mean": m.__dict__, "iqm": q.__dict__,
+                           "reached": reached, "runs": len(vals)}
+            final_fig[label][metric] = {"mean": m, "iqm": q, "reached": reached, "runs": len(vals)}
+            note = f" ({reached}/{len(vals)} runs)" if reached < len(vals) else ""
+            cells += [m.fmt(spec) + note, q.fmt(spec)]
+        result["groups"][label] = row
+        span = f"{min(frames):.0f}" if len(set(frames)) == 1 else f"{min(frames):.0f}-{max(frames):.0f}"
+        lines.append(f"| {label} | {len(rs)} | {span} | " + " | ".join(cells) + " |")
+
+    # probability of improvement between every two configurations
+    labels = list(groups)
+    if len(labels) > 1:
+        lines += ["", f"## Probability of improvement (final `{cfg.metric}`)", "",
+                  "P(X > Y): the probability that a run of X scores higher than a run of Y (ties "
+                  "count half), with its 95% bootstrap CI; 0.5 is no difference.", "",
+                  "| X | Y | P(X > Y) |", "|---|---|---|"]
+        for a, b in itertools.combinations(labels, 2):
+            p = probability_of_improvement(scores[a][cfg.metric], scores[b][cfg.metric], ns, seed)
+            result["improvement"][f"{a} > {b}"] = p.__dict__
+            lines.append(f"| {a} | {b} | {p.fmt()} |")
+
+    # frames to threshold, per (algo, supervision), censored
+    by_arm: dict[tuple[str, bool | None], list[Run]] = {}
+    for r in runs:
+        by_arm.setdefault((r.algo, r.supervised), []).append(r)
+    lines += ["", f"## Frames to `{cfg.metric}` >= {cfg.threshold}", "",
+              "The first evaluation at which the run's score reached the threshold. A run that "
+              "never did is right-censored at its last evaluation (it was followed that far), not "
+              "dropped: the summary is the Kaplan-Meier median over the runs, with the 95% "
+              "interval of the KM curve (Greenwood, log-log) read at one half ('-': the band does "
+              "not cross one half, the bound is not estimable from these runs); \"not reached\" "
+              "when fewer than half the runs got there.", "",
+              "| algorithm | supervision | reached | frames (KM median [95% CI]) | "
+              "wall time [s] (KM median [95% CI]) |", "|---|---|---|---|---|"]
+    times: dict[tuple[str, bool | None], tuple] = {}
+    for (algo, sup), rs in sorted(by_arm.items(), key=lambda kv: (kv[0][0], not kv[0][1])):
+        hits = [time_to_threshold(r.evals()["frames"], r.evals().get(cfg.metric, np.full(1, np.nan)),
+                                  cfg.threshold) for r in rs]
+        walls = [time_to_threshold(r.evals()["wall_time"],
+                                   r.evals().get(cfg.metric, np.full(1, np.nan)), cfg.threshold)
+                 for r in rs]
+        fr, obs = [h[0] for h in hits], [h[1] for h in hits]
+        wt = [w[0] for w in walls]
+        times[(algo, sup)] = (fr, obs)
+        med_f, med_w = km_median(fr, obs), km_median(wt, obs)
+        key = f"{algo}/{_arm(sup)}"
+        result["threshold"][key] = {"frames": fr, "wall_time": wt, "reached": obs,
+                                    "runs": len(rs), "median": med_f.__dict__,
+                                    "wall_median": med_w.__dict__}
+        sup_s = "yes" if sup else ("no" if sup is not None else "?")
+        lines.append(f"| {algo} | {sup_s} | {sum(obs)}/{len(rs)} | {med_f.fmt('{:.0f}')} | "
+                     f"{med_w.fmt('{:.1f}')} |")
+    speed_lines = []
+    for algo in sorted({a for a, _ in by_arm}):
+        if (algo, True) not in times or (algo, False) not in times:
+            continue
+        ratio = speedup(times[(algo, False)], times[(algo, True)], min(ns, 2000), seed)
+        result["speedup"][algo] = ratio.__dict__
+        speed_lines.append(f"| {algo} | {ratio.fmt('{:.2f}')} |")
+    if speed_lines:
+        lines += ["", "Speed-up from supervision: KM median frames without / with (> 1: supervision "
+                  "reaches the threshold sooner), 95% bootstrap CI (runs resampled within each "
+                  "arm; a resample whose median is not reached counts as infinitely slow); '-' "
+                  "when either median is not reached.", "",
+                  "| algorithm | speed-up |", "|---|---|", *speed_lines]
+
+    pids = [r.pid() for r in runs if r.pid()]
+    if pids:
+        lines += ["", "## PID baseline (the supervisor alone, on each run's validation set)", "",
+                  "| metric | mean over runs |", "|---|---|"]
+        pid_est = {m: aggregate({"pid": [p.get(m.replace("eval/", "pid/"), math.nan)
+                                         for p in pids]}, ns, seed)["pid"]["mean"]
+                   for m, _, _ in EVAL_METRICS}
+        for metric, name, spec in EVAL_METRICS:
+            lines.append(f"| {name} | {pid_est[metric].fmt(spec)} |")
+
+    # figures
+    ext = cfg.format
+    taus = np.linspace(0.0, 1.0, 21)
+    profiles = performance_profile({g: scores[g][cfg.metric] for g in groups}, taus,
+                                   min(ns, 2000), seed)
+    figs = [p for p in (
+        plot_curves(groups, "frames", "env frames", out_dir / f"learning_curves_frames.{ext}",
+                    threshold=cfg.threshold, reps=min(ns, 2000), seed=seed, titles=cfg.titles),
+        plot_curves(groups, "wall_time", "wall time [s]",
+                    out_dir / f"learning_curves_wall_time.{ext}", threshold=cfg.threshold,
+                    reps=min(ns, 2000), seed=seed, titles=cfg.titles),
+        plot_final(final_fig, EVAL_METRICS[:3], out_dir / f"final_scores.{ext}", titles=cfg.titles),
+        plot_profiles(profiles, taus, f"final {cfg.metric} threshold tau",
+                      out_dir / f"performance_profile.{ext}", titles=cfg.titles),
+    ) if p is not None]
+    lines += ["", "## Figures", ""]
+    lines += [f"![{p.stem}]({p.name})" if ext != "pdf" else f"- [{p.stem}]({p.name})" for p in figs]
+    lines += ["", "## Runs", "", "| run | configuration | seed | frames |", "|---|---|---|---|"]
+    for r in runs:
+        rel = r.path.relative_to(Path(sweep_dir)) if r.path != Path(sweep_dir) else "."
+        lines.append(f"| `{rel}` | {r.group} | {r.seed} | {r.evals()['frames'][-1]:.0f} |")
+    (out_dir / "report.md").write_text("\n".join(lines) + "\n")
+    result["figures"] = [p.name for p in figs]
+    result["report"] = str(out_dir / "report.md")
+    return result
