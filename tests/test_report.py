@@ -135,8 +135,12 @@ def test_report_numbers_match_a_hand_computation(tmp_path):
         _check_png(sweep / name)
     assert set(res["figures"]) == {"learning_curves_frames.png", "learning_curves_wall_time.png",
                                    "final_scores.png", "performance_profile.png"}
-    assert build_report(sweep, ReportConfig(n_resamples=2000, last_k=1,
-                                            out_dir=tmp_path / "again"))["groups"] == res["groups"]
+    # deterministic (rliable's bootstrap reads numpy's global RNG: seeded, then restored)
+    np.random.seed(123)
+    before = np.random.get_state()[1].copy()
+    again = build_report(sweep, ReportConfig(n_resamples=2000, last_k=1, out_dir=tmp_path / "again"))
+    assert again["groups"] == res["groups"] and again["improvement"] == res["improvement"]
+    assert (np.random.get_state()[1] == before).all()
 
 
 def test_final_scores_average_the_last_k_evaluations(tmp_path):

@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Callable, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -56,18 +57,26 @@ class Estimate:
 NAN_ESTIMATE = Estimate(math.nan, math.nan, math.nan, 0)
 
 
-def _random_state(seed: int, name: str) -> np.random.RandomState:
-    """rliable's bootstrap takes a legacy RandomState; seed it from the named stream."""
-    return np.random.RandomState(RunSeeds(seed).seed(name) % 2**32)
+@contextmanager
+def _seeded_numpy_global(seed: int, name: str):
+    """rliable 1.2's ``StratifiedBootstrap`` draws its indices from numpy's global RNG (it hands
+    ``random_state`` to arch but calls ``np.random.choice`` itself): seed the global RNG from the
+    named stream for the call, then put its state back."""
+    saved = np.random.get_state()
+    np.random.seed(RunSeeds(seed).seed(name) % 2**32)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # constant data, all-NaN resamples
+            yield
+    finally:
+        np.random.set_state(saved)
 
 
 def _interval_estimates(scores: Mapping, fn: Callable, reps: int, seed: int, name: str):
     from rliable import library as rly
 
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # constant data, all-NaN resamples
-        return rly.get_interval_estimates(dict(scores), fn, reps=reps,
-                                          random_state=_random_state(seed, name))
+    with _seeded_numpy_global(seed, name):
+        return rly.get_interval_estimates(dict(scores), fn, reps=reps)
 
 
 # --- one run ----------------------------------------------------------------------------------------
@@ -143,8 +152,7 @@ def performance_profile(scores: Mapping[str, Sequence[float]], taus: np.ndarray,
     finite = {g: s for g, s in finite.items() if s.shape[0]}
     if not finite:
         return {}
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
+    with _seeded_numpy_global(seed, "report.profile"):
         prof, cis = rly.create_performance_profile(finite, taus, reps=reps)
     return {g: (np.asarray(prof[g]), np.asarray(cis[g][0]), np.asarray(cis[g][1])) for g in finite}
 
