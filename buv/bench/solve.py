@@ -2,9 +2,11 @@
 target from all four of the paper's starts (``eval/success_rate`` = 1), per method and seed.
 
 ``buv`` is ``make train``'s default run (``buv.train.train``; its evaluation every
-``eval.interval_frames``); Stable-Baselines3's algorithms (``--sb3-algos``; by default every
-registry algorithm that SB3 also has: DDPG, TD3, SAC) run on ``buv/Tracking-v0`` with SB3's defaults and with ``buv``'s settings (``buv.bench.sb3``), evaluated by the same code
-(``buv.training.evaluate.evaluate_policy``) at the same interval, the clock running through the
+``eval.interval_frames`` on the validation set of seeded random starts); Stable-Baselines3's
+algorithms (``--sb3-algos``; by default every registry algorithm that SB3 also has: DDPG, TD3,
+SAC) run on ``buv/Tracking-v0`` with SB3's defaults and with ``buv``'s settings
+(``buv.bench.sb3``), evaluated by the same code on the same set (``buv.evaluation.run``) at the
+same interval, the clock running through the
 evaluations for both. A seed that never holds within the frame budget is censored: shown as
 ``>budget``, never averaged in; the median is reported only when most seeds solved.
 """
@@ -59,12 +61,14 @@ def sb3_time_to_solve(algo: str, seed: int, frames: int, defaults: bool,
     """(frames, seconds) at SB3's first evaluation with success rate 1, or None."""
     from stable_baselines3.common.callbacks import BaseCallback
 
+    from buv import evaluation
     from buv.bench.sb3 import sb3_model
-    from buv.training.evaluate import evaluate_policy
+    from buv.seeding import RunSeeds
 
     cfg = train_config(algo, [*SOLVE_OVERRIDES, *overrides, f"seed={seed}"])
     torch.set_num_threads(1)
-    every, hold_min, eval_seed = cfg.eval.interval_frames, cfg.eval.hold_min, seed + 10_000
+    every, hold_min = cfg.eval.interval_frames, cfg.eval.hold_min
+    val_cfg, val_seed = evaluation.random_starts(cfg.env), RunSeeds(seed).seed("validation")
     found: list[tuple[float, float]] = []
     t0 = time.perf_counter()
 
@@ -72,8 +76,9 @@ def sb3_time_to_solve(algo: str, seed: int, frames: int, defaults: bool,
         def _on_step(self) -> bool:
             if self.num_timesteps % every:
                 return True
-            stats, _ = evaluate_policy(cfg.env, _SB3Policy(self.model), hold_min, "cpu", eval_seed)
-            if bool(stats.success.all()):
+            _, m = evaluation.run(_SB3Policy(self.model), val_cfg, cfg.eval.validation_starts,
+                                  val_seed, hold_min=hold_min)
+            if bool(m["success"].all()):
                 found.append((float(self.num_timesteps), time.perf_counter() - t0))
                 return False
             return True
