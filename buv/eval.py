@@ -87,6 +87,7 @@ class EvalRunConfig:
     env: dict[str, Any] = field(default_factory=dict)  # extra env overrides (dotted keys), applied last
     plots: bool = True  # write the PNGs
     plot_episode: int = 0  # which episode the fins plot shows
+    video: bool = False  # one MP4 per condition, the controllers side by side (episode plot_episode; the [video] extra)
 
     def gompertz_modes(self) -> list[bool]:
         g = self.gompertz
@@ -241,6 +242,7 @@ def evaluate(cfg: EvalRunConfig, out_dir: str | Path) -> dict:
     rows: list[dict] = []
     conditions: dict[str, dict] = {}
     plots: list[str] = []
+    videos: list[str] = []
     for sc in scenarios:
         for g in cfg.gompertz_modes():
             cond = condition_name(sc, g)
@@ -287,6 +289,11 @@ def evaluate(cfg: EvalRunConfig, out_dir: str | Path) -> dict:
                                        tuple(env_cfg0.task.workspace_center_mm),
                                        max_steps=env_cfg0.task.max_steps)
                 plots.extend(p.name for p in files)
+            if cfg.video:
+                from buv.video import condition_video
+
+                videos.append(condition_video({k: ep.traj for k, ep in runs.items()}, env_cfg0,
+                                              out_dir / f"video_{cond}", cfg.plot_episode).name)
             for set_name, res in (("starts", results), ("test", tests)):
                 for label, r in res.items():
                     log.info("%s, %s, %s: %s", cond, label, set_name, evaluation.summary_line(r))
@@ -295,6 +302,7 @@ def evaluate(cfg: EvalRunConfig, out_dir: str | Path) -> dict:
         "controllers": {c.label: _clean({"kind": c.kind, **c.info}) for c in controllers},
         "conditions": _clean(conditions),
         "plots": plots,
+        "videos": videos,
         "wall_time_s": round(time.perf_counter() - t0, 3),
     }
     (out_dir / "metrics.json").write_text(json.dumps(summary, indent=2, allow_nan=False))

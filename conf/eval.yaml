@@ -23,6 +23,7 @@ hold_min: 0.95            # success needs this hold fraction
 device: cpu
 plots: true
 plot_episode: 0           # the episode whose fin frequencies are plotted
+video: false              # true: video_<condition>.mp4, the controllers side by side ([video] extra)
 env: {}                   # extra env overrides, e.g. +env.task.lost_time=3.0
 
 hydra:
