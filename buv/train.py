@@ -333,6 +333,10 @@ def run(cfg, run_dir: Path) -> dict[str, float]:
         if config.resume:
             checkpoint = load_checkpoint(config.resume)
             check_resume_config(checkpoint, config, to_container(config))
+            if checkpoint["counters"].get("frames", 0) >= config.total_frames:
+                log.info("resume=%s: the run already collected its total_frames=%d; nothing to "
+                         "do (pass a larger total_frames to extend it)", config.resume,
+                         config.total_frames)
         else:
             check_fresh_run_dir(run_dir)
         fpb = config.collector.frames_per_batch

@@ -88,8 +88,11 @@ def test_kill_9_at_random_moments_then_resume(tmp_path, reference):
     for kill in range(3):
         proc = start_train(*args)
         target = logged_frames(run_dir) + 64
-        wait_for(lambda t=target: (run_dir / "checkpoints" / LAST).is_file()
-                 and logged_frames(run_dir) >= t, proc)
+        t0 = time.monotonic()  # until a new checkpoint is past the target, or the run has ended
+        while proc.poll() is None and not ((run_dir / "checkpoints" / LAST).is_file()
+                                           and logged_frames(run_dir) >= target):
+            assert time.monotonic() - t0 < 120, "timed out"
+            time.sleep(0.05)
         time.sleep(rng.uniform(0.0, 1.0))
         before = logged_frames(run_dir)
         proc.kill()
@@ -202,3 +205,18 @@ def test_non_finite_loss_stops_training_with_a_diagnostic_checkpoint(tmp_path):
     assert proc.stderr.count("training diverged at") == 1 and "loss_critic" in proc.stderr
     state = load_checkpoint(run_dir / "checkpoints" / "nonfinite.pt")
     assert "sample" in state and state["counters"]["frames"] > 0
+
+
+def test_resuming_a_finished_run_is_a_no_op_and_a_smaller_budget_is_refused(tmp_path):
+    """A kill that lands after the final last.pt (or a Slurm requeue of a finished job) resumes
+    to nothing: exit 0, the checkpoint and metrics untouched; a budget below what is done fails."""
+    run_dir = tmp_path / "run"
+    ok(run_train(*TINY, "logger=csv", "eval.pid_baseline=false", f"hydra.run.dir={run_dir}"))
+    before = load_checkpoint(run_dir)["counters"]["frames"]
+    rows = metrics_rows(run_dir)
+    proc = ok(run_train(f"resume={run_dir}"))
+    assert "nothing to do" in proc.stderr + proc.stdout
+    assert load_checkpoint(run_dir)["counters"]["frames"] == before
+    assert metrics_rows(run_dir) == rows
+    proc = run_train(f"resume={run_dir}", f"total_frames={before - 64}", timeout=120)
+    assert proc.returncode == 2 and f"must be >= {before}" in proc.stderr

@@ -101,7 +101,7 @@ def check_resume_config(checkpoint: dict, cfg, config: dict) -> None:
             f"{', '.join(p.rstrip('.') + ('.*' if p.endswith('.') else '') for p in RESUME_MAY_CHANGE)}; "
             "start a new run to change the rest")
     done = int(checkpoint["counters"].get("frames", 0))
-    if cfg.total_frames <= done:
+    if cfg.total_frames < done:  # equal: a finished run (killed after its last save) is a no-op
         raise ConfigError(f"total_frames={cfg.total_frames} is not allowed: total_frames must be "
-                          f"> {done} when resuming {where}, which has already collected {done} "
+                          f">= {done} when resuming {where}, which has already collected {done} "
                           "frames")
