@@ -16,12 +16,10 @@ from buv.experiments.scenarios import (
     condition_name,
     get_scenario,
     resolve_scenarios,
-    scenario_names,
-    scenario_table,
 )
 
 __all__ = [
     "CheckpointLoadError", "Controller", "SCENARIOS", "Scenario", "ScenarioError",
     "condition_name", "expand_checkpoints", "get_scenario", "load_checkpoint_controller",
-    "pid_controller", "resolve_scenarios", "scenario_names", "scenario_table",
+    "pid_controller", "resolve_scenarios",
 ]

@@ -29,7 +29,6 @@ from buv.evaluation import Episodes, to_body  # noqa: E402
 from buv.experiments.scenarios import Scenario  # noqa: E402
 
 START_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink")
-CONTROLLER_STYLES = ("-", "--", ":", "-.")
 CONTROLLER_COLORS = ("tab:red", "tab:blue", "tab:green", "tab:orange", "tab:purple", "tab:brown",
                      "tab:pink", "tab:gray", "tab:olive", "tab:cyan")
 DPI = 110

@@ -23,11 +23,9 @@ from typing import Any
 from buv.envs import EnvConfig, env_config
 from buv.envs.task import PAPER_STARTS_MM
 
-NEAR_STARTS_MM = [[300.0, 200.0], [300.0, -200.0]]  # Fig. 7's starts
 FAR_STARTS_MM = [[800.0, 200.0], [800.0, -200.0]]  # Table III / Figs. 8-9's starts
 
 # Plot kinds and the paper figure each one's style follows by default.
-PLOT_KINDS = ("paths", "body", "fins", "reward")
 DEFAULT_FIGURES = {"paths": "fig07", "body": "fig12", "fins": "fig13-14", "reward": "fig15"}
 
 _NO_DISTURBANCE = {
@@ -141,10 +139,6 @@ SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
 )}
 
 
-def scenario_names() -> list[str]:
-    return list(SCENARIOS)
-
-
 def get_scenario(name: str) -> Scenario:
     try:
         return SCENARIOS[name]
@@ -172,15 +166,5 @@ def condition_name(scenario: Scenario | str, gompertz: bool) -> str:
     return f"{name}-gompertz" if gompertz else name
 
 
-def scenario_table() -> str:
-    """The registry as a markdown table (for docs and ``--help``-style messages)."""
-    rows = ["| scenario | starts (mm) | steps | repeats | what |", "|---|---|---|---|---|"]
-    for s in SCENARIOS.values():
-        starts = " ".join(f"({x:.0f},{y:+.0f})" for x, y in s.starts_mm)
-        rows.append(f"| `{s.name}` | {starts} | {s.max_steps} | {s.repeats} | {s.description} |")
-    return "\n".join(rows)
-
-
-__all__ = ["DEFAULT_FIGURES", "FAR_STARTS_MM", "NEAR_STARTS_MM", "PLOT_KINDS", "SCENARIOS",
-           "Scenario", "ScenarioError", "condition_name", "flatten_overrides", "get_scenario", "resolve_scenarios",
-           "scenario_names", "scenario_table"]
+__all__ = ["DEFAULT_FIGURES", "FAR_STARTS_MM", "SCENARIOS",
+           "Scenario", "ScenarioError", "condition_name", "flatten_overrides", "get_scenario", "resolve_scenarios"]

@@ -1,6 +1,6 @@
 """``python -m buv.report <sweep dir>``: aggregate a training multirun into ``report.md`` and figures.
 
-    python -m buv.train -m algo=ddpg,td3,sac supervision=pid,none seed=0,1,2,3,4
+    python -m buv.train -m algo=<a>,<b>,<c> supervision=pid,none seed=0,1,2,3,4
     python -m buv.report runs/multirun/<date>/<time>            # writes report.md + figures there
     python -m buv.report runs/multirun/<date>/<time> --last-k 5 --format pdf --out reports/fig7
 

@@ -274,12 +274,11 @@ HPARAM_METRICS = ("eval/success_rate", "train/episode_reward", "train/success_ra
 def log_tensorboard_config(writer, config: Mapping) -> None:
     """The flattened config (``algo.gamma``, ...) as the run's hyper-parameters, written into the
     run's own event file (so HParams links them to its scalars), and the whole config as text."""
+    import pandas as pd
     from torch.utils.tensorboard.summary import hparams
 
-    from buv.experiments.scenarios import flatten_overrides
-
-    flat = {k: v if isinstance(v, int | float | str | bool) else str(v)
-            for k, v in flatten_overrides(config).items()}
+    dotted = pd.json_normalize(dict(config), sep=".").to_dict(orient="records")[0] if config else {}
+    flat = {k: v if isinstance(v, int | float | str | bool) else str(v) for k, v in dotted.items()}
     for summary in hparams(flat, {k: float("nan") for k in HPARAM_METRICS}):
         writer.file_writer.add_summary(summary)
     text = json.dumps(dict(config), indent=2, sort_keys=True, default=str)
