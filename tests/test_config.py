@@ -92,6 +92,18 @@ def test_paper_preset_has_the_papers_training_settings():
     assert cfg.supervision.decay == cfg.exploration.decay == 0.999
     assert cfg.supervision.floor == cfg.exploration.floor == 0.01
     assert cfg.updates_per_batch == cfg.collector.frames_per_batch  # one update per step
+    # Algorithm 1: the update is inside the step loop (a batch of one step of one vehicle), and
+    # t of eqs. 18 and 20 counts those training steps
+    assert cfg.num_envs == 1 and cfg.collector.frames_per_batch == 1
+    assert cfg.supervision.unit == cfg.exploration.unit == "frames"
+
+
+def test_method3_makes_the_target_updates_asynchronous():
+    # eq. 19 "FQ < FA": the target actor lags the critic's target tenfold, the critic's target
+    # keeps method 1's soft-update time constant (1/tau updates)
+    m3, m1 = composed("experiment=method3").target_update, composed("experiment=method1").target_update
+    assert m3.kind == "periodic" and m1.kind == "soft"
+    assert m3.fa / m3.tau == 10 * (m3.fq / m3.tau) and m3.fq / m3.tau == 1 / m1.tau
 
 
 @pytest.mark.parametrize("method,per,noise,periodic,supervised", [
