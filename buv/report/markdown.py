@@ -13,8 +13,10 @@ from buv.report.figures import FORMATS, plot_curves, plot_final, plot_profiles
 from buv.report.runs import ReportError, Run, find_runs, groups_of
 from buv.report.stats import (
     aggregate,
+    difference,
     final_score,
     km_median,
+    logrank_p,
     performance_profile,
     probability_of_improvement,
     speedup,
@@ -108,6 +110,8 @@ def build_report(sweep_dir: str | Path, cfg: ReportConfig | None = None) -> dict
         span = f"{min(frames):.0f}" if len(set(frames)) == 1 else f"{min(frames):.0f}-{max(frames):.0f}"
         lines.append(f"| {label} | {len(rs)} | {span} | " + " | ".join(cells) + " |")
 
+    lines += _held_out_section(groups, result, ns, seed)
+
     # probability of improvement between every two configurations
     labels = list(groups)
     if len(labels) > 1:
@@ -156,14 +160,17 @@ def build_report(sweep_dir: str | Path, cfg: ReportConfig | None = None) -> dict
         if (algo, True) not in times or (algo, False) not in times:
             continue
         ratio = speedup(times[(algo, False)], times[(algo, True)], min(ns, 2000), seed)
-        result["speedup"][algo] = ratio.__dict__
-        speed_lines.append(f"| {algo} | {ratio.fmt('{:.2f}')} |")
+        p = logrank_p(times[(algo, False)], times[(algo, True)])
+        result["speedup"][algo] = {**ratio.__dict__, "logrank_p": p}
+        speed_lines.append(f"| {algo} | {ratio.fmt('{:.2f}')} | "
+                           f"{'-' if not math.isfinite(p) else f'{p:.3f}'} |")
     if speed_lines:
         lines += ["", "Speed-up from supervision: KM median frames without / with (> 1: supervision "
                   "reaches the threshold sooner), 95% bootstrap CI (runs resampled within each "
                   "arm; a resample whose median is not reached counts as infinitely slow); '-' "
-                  "when either median is not reached.", "",
-                  "| algorithm | speed-up |", "|---|---|", *speed_lines]
+                  "when either median is not reached. Log-rank p: the two-sided test that the "
+                  "two arms' censored times to the threshold come from one distribution.", "",
+                  "| algorithm | speed-up | log-rank p |", "|---|---|---|", *speed_lines]
 
     pids = [r.pid() for r in runs if r.pid()]
     if pids:
@@ -200,3 +207,75 @@ def build_report(sweep_dir: str | Path, cfg: ReportConfig | None = None) -> dict
     result["figures"] = [p.name for p in figs]
     result["report"] = str(out_dir / "report.md")
     return result
+
+
+HELD_OUT = (("success_rate", "success", "{:.2f}", "{:+.2f}"),
+            ("cumulative_reward", "cum. reward", "{:.1f}", "{:+.1f}"))
+
+
+def _held_out_section(groups: dict[str, list[Run]], result: dict, ns: int, seed: int) -> list[str]:
+    """The kept policies (best.pt, chosen on the validation set) on the held-out test starts and
+    the paper's four starts, beside the PID on the same starts; then every two configurations'
+    difference with its bootstrap CI and permutation p-value. Empty when no run has a test."""
+    tested = {g: [(r, r.held_out()) for r in rs] for g, rs in groups.items()}
+    tested = {g: [(r, h) for r, h in rh if h is not None] for g, rh in tested.items()}
+    tested = {g: rh for g, rh in tested.items() if rh}
+    if not tested:
+        return []
+    lines = ["", "## Held-out test of the kept policy (best.pt)", "",
+             "Each run's best.pt (chosen on the validation set) on the held-out random starts "
+             "(`test`, drawn from the evaluation seed's `test` stream, never the validation "
+             "set's) and on the paper's four fixed starts, beside the PID on the same starts "
+             "(`buv.experiments.results`). Per configuration: the mean over seeds of each run's "
+             "rate or mean, 95% bootstrap CI over seeds; *reached* pools the episodes; control "
+             "steps average the reached episodes only. *>= PID*: of the paper's four starts, "
+             "those where the policy's cumulative reward (eq. 7) is at least the PID's, summed "
+             "over seeds.", "",
+             "| configuration | seeds | test success | test reached | test control steps "
+             "(reached) | test cum. reward | PID test cum. reward | paper starts: success | "
+             "paper starts: >= PID reward |", "|" + "---|" * 9]
+    per_run: dict[str, dict[str, list[float]]] = {}
+    est = {m: aggregate({g: [h["policy"]["test"][m] for _, h in rh] for g, rh in tested.items()},
+                        ns, seed) for m, *_ in HELD_OUT}
+    for g, rh in tested.items():
+        pol = [h["policy"] for _, h in rh]
+        pid = [h["pid"] for _, h in rh]
+        reached = sum(p["test"]["reached"] for p in pol)
+        episodes = sum(p["test"]["episodes"] for p in pol)
+        steps = [p["test"]["control_steps"] for p in pol]
+        finite = [s for s in steps if s is not None and math.isfinite(s)]
+        steps_s = f"{np.mean(finite):.1f}" if finite else "never reached"
+        pid_reward = np.mean([p["test"]["cumulative_reward"] for p in pid])
+        fixed_succ = sum(p["starts"]["successes"] for p in pol)
+        fixed_n = sum(p["starts"]["episodes"] for p in pol)
+        ge = sum(a["cumulative_reward"] >= b["cumulative_reward"]
+                 for p, q in zip(pol, pid, strict=True)
+                 for a, b in zip(p["starts"]["per_start"], q["starts"]["per_start"], strict=True))
+        n_starts = sum(len(p["starts"]["per_start"]) for p in pol)
+        per_run[g] = {m: [p["test"][m] for p in pol] for m, *_ in HELD_OUT}
+        result.setdefault("held_out", {})[g] = {
+            "seeds": [r.seed for r, _ in rh], **{m: per_run[g][m] for m, *_ in HELD_OUT},
+            **{f"{m}_mean": est[m][g]["mean"].__dict__ for m, *_ in HELD_OUT},
+            "reached": reached, "episodes": episodes, "control_steps": steps,
+            "pid_cumulative_reward": float(pid_reward), "paper_starts_success": fixed_succ,
+            "paper_starts": fixed_n, "paper_starts_reward_ge_pid": ge}
+        lines.append(f"| {g} | {len(rh)} | {est['success_rate'][g]['mean'].fmt('{:.2f}')} | "
+                     f"{reached} of {episodes} | {steps_s} | "
+                     f"{est['cumulative_reward'][g]['mean'].fmt('{:.1f}')} | {pid_reward:.1f} | "
+                     f"{fixed_succ} of {fixed_n} | {ge} of {n_starts} |")
+    labels = list(tested)
+    if len(labels) > 1:
+        lines += ["", "### Differences on the held-out test", "",
+                  "X - Y of the mean over seeds, 95% bootstrap CI (each group's seeds resampled), "
+                  "and the two-sided permutation p-value (exact over every relabelling of the "
+                  "seeds when there are at most 20,000).", "",
+                  "| X | Y | " + " | ".join(f"{n}: X - Y [95% CI] | p" for _, n, _, _ in HELD_OUT)
+                  + " |", "|" + "---|" * (2 + 2 * len(HELD_OUT))]
+        for a, b in itertools.combinations(labels, 2):
+            cells, key = [], f"{a} - {b}"
+            for m, _, _, dspec in HELD_OUT:
+                d = difference(per_run[a][m], per_run[b][m], ns, seed)
+                result.setdefault("held_out_difference", {}).setdefault(key, {})[m] = d.__dict__
+                cells += [d.fmt(dspec), d.fmt_p()]
+            lines.append(f"| {a} | {b} | " + " | ".join(cells) + " |")
+    return lines

@@ -10,6 +10,7 @@ validation set of ``buv.evaluation``).
 from __future__ import annotations
 
 import csv
+import json
 import logging
 from dataclasses import dataclass
 from pathlib import Path
@@ -79,6 +80,21 @@ class Run:
         if beyond.any() and fx[-1] > 0:
             out[beyond] = frames[beyond] * wx[-1] / fx[-1]
         return out
+
+    def held_out(self) -> dict[str, dict] | None:
+        """The held-out test of the run's kept policy, if ``buv.experiments.results`` wrote one
+        (``test/metrics.json``): ``{"policy"|"pid": {"starts"|"test": buv.evaluation.summarize
+        dict (fixed starts with ``per_start``)}}`` of the ``static`` condition."""
+        f = self.path / "test" / "metrics.json"
+        if not f.is_file():
+            return None
+        cond = json.loads(f.read_text())["conditions"]["static"]
+        labels = list(cond["starts"])
+        policy = [lb for lb in labels if lb != "pid"]
+        if len(policy) != 1 or "pid" not in labels:
+            raise ReportError(f"{f}: expected the run's policy and the PID, found {labels}")
+        return {name: {s: cond[s][lb] for s in ("starts", "test")}
+                for name, lb in (("policy", policy[0]), ("pid", "pid"))}
 
     def pid(self) -> dict[str, float]:
         """The PID baseline's ``pid/*`` row (logged once per run), if any."""

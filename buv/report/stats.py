@@ -17,6 +17,12 @@ a made-up time. Its summary is the Kaplan-Meier median (``scipy.stats.ecdf`` on
 the threshold drops to 0.5 or less) with the 95% interval of the Kaplan-Meier curve (Greenwood,
 log-log) read at 0.5 ("-" where the band does not cross it: not estimable from these runs);
 "not reached" when fewer than half the runs reach it.
+
+The tests behind a verdict: the difference of two groups' mean scores with a 95% bootstrap CI
+(runs resampled within each group) and a two-sided permutation p-value (exact over every split of
+the pooled runs when there are at most ``EXACT_SPLITS`` of them -- 252 for 5 against 5 seeds --
+else a seeded Monte Carlo); for censored times to a threshold, the log-rank test
+(``scipy.stats.logrank``), which uses the censored runs as followed-that-far, not as failures.
 """
 
 from __future__ import annotations
@@ -31,8 +37,11 @@ import numpy as np
 
 from buv.seeding import RunSeeds
 
-__all__ = ["Estimate", "Median", "aggregate", "final_score", "km_median", "performance_profile",
-           "pointwise_band", "probability_of_improvement", "speedup", "time_to_threshold"]
+__all__ = ["Difference", "Estimate", "Median", "aggregate", "difference", "final_score",
+           "km_median", "logrank_p", "performance_profile", "permutation_p", "pointwise_band",
+           "probability_of_improvement", "speedup", "time_to_threshold"]
+
+EXACT_SPLITS = 20_000  # permutation test: enumerate every split up to this many, else sample
 
 
 @dataclass
@@ -261,3 +270,90 @@ def speedup(without: tuple[Sequence[float], Sequence[bool]], with_: tuple[Sequen
         return Estimate(ma / mb, math.nan, math.nan, n)
     lo, hi = np.quantile(ratios, [0.025, 0.975], method="inverted_cdf")
     return Estimate(ma / mb, float(lo), float(hi), n)
+
+
+# --- tests behind a verdict ------------------------------------------------------------------------
+def _finite(x: Sequence[float]) -> np.ndarray:
+    a = np.asarray([v for v in x if v is not None], float)
+    return a[np.isfinite(a)]
+
+
+def permutation_p(x: Sequence[float], y: Sequence[float], reps: int = 20_000, seed: int = 0) -> float:
+    """Two-sided permutation p-value of ``mean(x) - mean(y)`` (NaN values dropped): the fraction of
+    relabellings of the pooled runs whose |difference| is at least the observed one. Exact (every
+    split) when there are at most ``EXACT_SPLITS`` splits, else ``reps`` seeded random ones (with the
+    observed split counted, so p > 0). NaN when either group is empty."""
+    import itertools
+
+    a, b = _finite(x), _finite(y)
+    if not (a.size and b.size):
+        return math.nan
+    pooled, n = np.concatenate([a, b]), a.size
+    observed = abs(a.mean() - b.mean()) - 1e-12 * max(1.0, float(np.abs(pooled).max()))
+    total = pooled.sum()
+    if math.comb(pooled.size, n) <= EXACT_SPLITS:
+        idx = np.array(list(itertools.combinations(range(pooled.size), n)))
+        sa = pooled[idx].sum(axis=1)
+        diffs = np.abs(sa / n - (total - sa) / b.size)
+        return float((diffs >= observed).mean())
+    rng = RunSeeds(seed).numpy_generator("report.permutation")
+    hits = 1
+    for _ in range(reps):
+        perm = rng.permutation(pooled)
+        hits += abs(perm[:n].mean() - perm[n:].mean()) >= observed
+    return hits / (reps + 1)
+
+
+@dataclass
+class Difference:
+    """``mean(x) - mean(y)`` with its 95% bootstrap CI and the permutation p-value."""
+
+    value: float
+    low: float
+    high: float
+    p: float
+    n_x: int
+    n_y: int
+
+    def fmt(self, spec: str = "{:+.2f}") -> str:
+        if not math.isfinite(self.value):
+            return "-"
+        ci = (f" [{spec.format(self.low)}, {spec.format(self.high)}]"
+              if math.isfinite(self.low) and math.isfinite(self.high) else "")
+        return f"{spec.format(self.value)}{ci}"
+
+    def fmt_p(self) -> str:
+        return "-" if not math.isfinite(self.p) else f"{self.p:.3f}"
+
+
+def difference(x: Sequence[float], y: Sequence[float], reps: int = 5000, seed: int = 0) -> Difference:
+    """The difference of means of two groups of runs (NaN scores dropped: censored runs are
+    reported beside it, not averaged), a 95% percentile-bootstrap CI (each group resampled with
+    replacement, seeded) and the two-sided permutation p-value (``permutation_p``)."""
+    a, b = _finite(x), _finite(y)
+    if not (a.size and b.size):
+        return Difference(math.nan, math.nan, math.nan, math.nan, a.size, b.size)
+    value = float(a.mean() - b.mean())
+    lo = hi = math.nan
+    if a.size > 1 and b.size > 1:
+        rng = RunSeeds(seed).numpy_generator("report.difference")
+        boots = (a[rng.integers(0, a.size, (reps, a.size))].mean(axis=1)
+                 - b[rng.integers(0, b.size, (reps, b.size))].mean(axis=1))
+        lo, hi = (float(q) for q in np.quantile(boots, [0.025, 0.975]))
+    return Difference(value, lo, hi, permutation_p(a, b, seed=seed), a.size, b.size)
+
+
+def logrank_p(x: tuple[Sequence[float], Sequence[bool]], y: tuple[Sequence[float], Sequence[bool]]
+              ) -> float:
+    """Two-sided log-rank p-value comparing two groups' censored times (``(times, observed)``;
+    observed False: right-censored at that time). NaN when no run of either group reached."""
+    from scipy.stats import CensoredData, logrank
+
+    def data(t, e):
+        t, e = np.asarray(t, float), np.asarray(e, bool)
+        keep = np.isfinite(t)
+        return CensoredData(uncensored=t[keep & e], right=t[keep & ~e])
+
+    if not (np.any(x[1]) or np.any(y[1])):
+        return math.nan
+    return float(logrank(data(*x), data(*y)).pvalue)
