@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: setup constraints train test lint bench clean
+.PHONY: setup constraints train test lint bench clean results-fig7 results-table2
 
 # The extras the tests exercise (the [ray] one needs its own environment: see pyproject.toml).
 EXTRAS := dev,export,video,optuna,bench
@@ -37,6 +37,35 @@ lint: setup
 bench: setup
 	$(PY) -m buv.bench env $(ARGS)
 	$(PY) -m buv.bench train
+
+# The paper's experiments, each regenerated from nothing by one command (docs/results.md): the
+# training sweeps (runs/<sweep>/, 2 jobs at once), then buv.experiments.results (each run's small
+# outputs and the held-out test of its best.pt into docs/results/<experiment>/), then buv.report.
+# A sweep that finished is not re-run (runs/<sweep>/.done); `rm -r runs/<sweep>` to redo it.
+SEEDS ?= 0,1,2,3,4
+FIG7_ALGOS ?= ddpg td3 sac
+TABLE2_METHODS ?= method1,method2,method3,method5
+
+runs/fig7_%/.done: | setup
+	$(PY) -m buv.train -m experiment=fig7 +fig7_algo=$* seed=$(SEEDS) hydra.sweep.dir=runs/fig7_$*
+	@touch $@
+
+runs/table2/.done: | setup
+	$(PY) -m buv.train -m experiment=table2 +table2_method=$(TABLE2_METHODS) seed=$(SEEDS) hydra.sweep.dir=runs/table2
+	@touch $@
+
+# Fig. 7: DDPG, TD3, SAC x {PID, none}.
+results-fig7: $(FIG7_ALGOS:%=runs/fig7_%/.done)
+	rm -rf docs/results/fig7
+	$(PY) -m buv.experiments.results $(FIG7_ALGOS:%=runs/fig7_%) --out docs/results/fig7
+	$(PY) -m buv.report docs/results/fig7
+
+# Table II: methods 1-5; method 4 is Fig. 7's DDPG + PID arm (the same config and seeds: reused).
+results-table2: runs/table2/.done runs/fig7_ddpg/.done
+	rm -rf docs/results/table2
+	$(PY) -m buv.experiments.results runs/table2 --out docs/results/table2
+	$(PY) -m buv.experiments.results runs/fig7_ddpg --out docs/results/table2 --where supervision=pid --relabel +table2_method=method4 experiment=table2
+	$(PY) -m buv.report docs/results/table2
 
 clean:
 	rm -rf .pytest_cache .ruff_cache .hypothesis
