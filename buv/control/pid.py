@@ -11,9 +11,15 @@ and a stronger left fin turns the vehicle right, so with positive gains a target
 ``f1 > f2`` (turn towards it), a target too far ahead gives both fins forward and a target too
 close both backward.
 
-The controller is recurrent: the integrals and the previous errors (for the derivative) live in the
-tensordict under ``pid_state`` [N, 5] = (int dpsi [rad s], int dx [m s], previous dpsi [rad],
-previous dx [m], has_prev flag as float), read from the root and written to ``("next", "pid_state")``
+The derivative terms may be low-pass filtered (``PIDConfig.d_filter`` = tau [s] > 0): the
+derivative used is ``D_f[t] = a D_f[t-1] + (1 - a) d[t]`` with ``a = tau / (tau + control_dt)``
+(backward-Euler discretisation of ``tau dD_f/dt + D_f = d``), ``d`` the finite-difference
+derivative. ``tau = 0`` (the default) is no filter: ``D_f = d``, the unfiltered law bit for bit.
+
+The controller is recurrent: the integrals, the previous errors (for the derivative) and the
+filtered derivatives live in the tensordict under ``pid_state`` [N, 7] = (int dpsi [rad s],
+int dx [m s], previous dpsi [rad], previous dx [m], has_prev flag as float, filtered d(dpsi)/dt
+[rad/s], filtered d(dx)/dt [m/s]), read from the root and written to ``("next", "pid_state")``
 -- TorchRL's ``LSTMModule`` pattern -- so that the state resets with the environment. Append
 ``PIDSupervisor.make_primer()`` to the env to declare the key and zero it at (partial) resets.
 The derivative on the first step after a reset is 0 (has_prev = 0).
@@ -42,8 +48,8 @@ if TYPE_CHECKING:
 
 GAIN_NAMES = ("p_r", "i_r", "d_r", "p_x", "i_x", "d_x")
 WEIGHT_NAMES = ("rho_r1", "rho_r2", "rho_x1", "rho_x2")
-STATE_DIM = 5  # int_dpsi, int_dx, prev_dpsi, prev_dx, has_prev
-INT_DPSI, INT_DX, PREV_DPSI, PREV_DX, HAS_PREV = range(STATE_DIM)
+STATE_DIM = 7  # int_dpsi, int_dx, prev_dpsi, prev_dx, has_prev, filtered der_r, filtered der_x
+INT_DPSI, INT_DX, PREV_DPSI, PREV_DX, HAS_PREV, DER_R, DER_X = range(STATE_DIM)
 
 
 @dataclass
@@ -71,6 +77,7 @@ class PIDConfig:
     rho_x2: float = 1.0  # rho_x2 [-]: weight of the surge component in the right fin f2
     int_limit_r: float = 1.0  # [rad s]: anti-windup clamp, |int dpsi dt| <= int_limit_r
     int_limit_x: float = 0.5  # [m s]: anti-windup clamp, |int dx dt| <= int_limit_x
+    d_filter: float = 0.0  # tau [s]: first-order low-pass on both derivative terms (0: no filter)
 
     def validate(self, prefix: str = "pid") -> None:
         for name in GAIN_NAMES + WEIGHT_NAMES:
@@ -82,6 +89,8 @@ class PIDConfig:
             check(join(prefix, name), v, isinstance(v, (int, float)) and not isinstance(v, bool)
                   and not math.isnan(v) and v > 0, "a number > 0 (inf disables the anti-windup "
                   "clamp)")
+        number(join(prefix, "d_filter"), self.d_filter, lo=0,
+               unit="[s] (the derivative filter's time constant; 0: no filter)")
 
     def gains(self) -> list[float]:
         """[P_r, I_r, D_r, P_x, I_x, D_x]."""
@@ -94,7 +103,7 @@ class PIDConfig:
 class PIDSupervisor(TensorDictModuleBase):
     """Batched PID of eq. 17 as a TensorDict module.
 
-    Reads ``target_key`` [N, 3] (x_o, y_o [m], bearing [rad]) and ``state_key`` [N, 5] (zeros if
+    Reads ``target_key`` [N, 3] (x_o, y_o [m], bearing [rad]) and ``state_key`` [N, 7] (zeros if
     absent), writes the clipped fin frequencies [N, 2] to ``out_key`` and the updated state to
     ``("next", state_key)``. With ``out_key="action"`` it is a complete policy for
     ``BUVTrackingEnv``.
@@ -123,6 +132,7 @@ class PIDSupervisor(TensorDictModuleBase):
         self.config = config
         self.control_dt = float(control_dt)
         self.x_c = float(workspace_center[0])
+        self.d_alpha = config.d_filter / (config.d_filter + self.control_dt)  # 0: no filter
         self.target_key, self.state_key, self.out_key = target_key, state_key, out_key
         self.in_keys = [target_key, state_key]
         state_next = ("next", *state_key) if isinstance(state_key, tuple) else ("next", state_key)
@@ -159,6 +169,10 @@ class PIDSupervisor(TensorDictModuleBase):
         zero = torch.zeros_like(dpsi)
         der_r = torch.where(has_prev, ssa(dpsi - state[..., PREV_DPSI]) / dt, zero)
         der_x = torch.where(has_prev, (dx - state[..., PREV_DX]) / dt, zero)
+        if self.d_alpha > 0:
+            a = self.d_alpha
+            der_r = a * state[..., DER_R] + (1 - a) * der_r
+            der_x = a * state[..., DER_X] + (1 - a) * der_x
         f_r1 = p_r * dpsi + i_r * int_r + d_r * der_r
         f_r2 = -f_r1
         f_x1 = p_x * dx + i_x * int_x + d_x * der_x
@@ -166,7 +180,7 @@ class PIDSupervisor(TensorDictModuleBase):
         f1 = rho_r1 * f_r1 + rho_x1 * f_x1
         f2 = rho_r2 * f_r2 + rho_x2 * f_x2
         action = torch.stack((f1, f2), -1).clamp(-1.0, 1.0)
-        new_state = torch.stack((int_r, int_x, dpsi, dx, torch.ones_like(dpsi)), -1)
+        new_state = torch.stack((int_r, int_x, dpsi, dx, torch.ones_like(dpsi), der_r, der_x), -1)
         return action, new_state
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
@@ -181,7 +195,7 @@ class PIDSupervisor(TensorDictModuleBase):
 
     # --- environment side ------------------------------------------------------------------------
     def make_primer(self) -> TensorDictPrimer:
-        """A ``TensorDictPrimer`` declaring ``state_key`` [5] (expanded to the env's batch),
+        """A ``TensorDictPrimer`` declaring ``state_key`` [STATE_DIM] (expanded to the env's batch),
         zeroed at every reset, partial resets included (the unreset vehicles keep theirs)."""
         return TensorDictPrimer({self.state_key: Unbounded(shape=(STATE_DIM,))},
                                 default_value=0.0, expand_specs=True)
