@@ -23,6 +23,21 @@ last step of ``TrackingMetrics`` (``buv.transforms.metrics``) and of the env:
                  observation noise is not error), over the steps from the first entry on;
                  ``err_mean_mm`` its mean, ``err_p95_mm`` its 95th percentile (NaN if never reached)
 
+Smoothness of the executed fin commands (``fin_command`` [N, T, 2]: what the fins received, after
+the Gompertz shaping and any control disturbance), per episode over its own steps, ``smoothness``:
+
+  increment      ``df_t = f_t - f_{t-1}`` per fin, for the episode's steps t = 2..L (the first
+                 command, a jump from the reset's zeros, is not counted); L - 1 increments per fin
+  tv_fin1/2      total variation, ``sum_t |df_t|`` of fin 1 (left) / fin 2 (right)
+  tv_per_step    ``(tv_fin1 + tv_fin2) / (2 (L - 1))``: mean |increment| per fin and step
+  reversals_per_step  sign reversals of the increments per fin and step: an increment reverses
+                 when its sign is opposite to that of the same fin's previous non-zero increment
+                 (``|df| <= REVERSAL_DEADBAND`` counts as no change, so float jitter is no move
+                 and a hold between two opposite moves does not hide the reversal)
+  saturated_fraction  the fraction of the episode's (step, fin) pairs with ``|f| >= SATURATION``
+                 (0.99 of the bound 1); the shaping caps |f| at 0.6, so it is 0 with it on
+  ``tv_per_step`` and ``reversals_per_step`` are NaN for a one-step episode (no increment).
+
 Success requires holding because a vehicle that crosses the tolerance circle once on its way past
 the target has not tracked it; ``hold_min=0`` gives "reached and never lost". The hold fraction
 counts from the entry step on (not from the step after it), as ``TrackingMetrics`` keeps it, so it
@@ -56,8 +71,9 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from buv.envs import EnvConfig, env_config, make_env
 from buv.sim.frames import world_to_body
 
-__all__ = ["Episodes", "beats", "episode_metrics", "fixed_starts", "outcome", "random_starts", "rollout",
-           "run", "selection_score", "summarize", "summary_line", "wilson_interval"]
+__all__ = ["Episodes", "beats", "command_smoothness", "episode_metrics", "fixed_starts", "outcome",
+           "random_starts", "rollout", "run", "selection_score", "smoothness", "summarize",
+           "summary_line", "wilson_interval"]
 
 # What the rollout keeps of each step (the ``next`` entries), besides the disturbance flags.
 NEXT_KEYS = ("vehicle_pose", "vehicle_velocity", "target_world", "target_body", "fin_command",
@@ -65,6 +81,8 @@ NEXT_KEYS = ("vehicle_pose", "vehicle_velocity", "target_world", "target_body", 
              "steps_in_tolerance", "step_count", "episode_reward", "terminated", "truncated", "done")
 FLAG_SUFFIX = "_active"  # the disturbances' event flags (state_/control_disturbance_active, push_active)
 HOLD_MIN = 0.95  # default hold fraction that counts as holding
+REVERSAL_DEADBAND = 1e-3  # a fin-command increment this small is no change (smoothness)
+SATURATION = 0.99  # |fin command| >= this (the bound is 1) counts as saturated (smoothness)
 
 
 # --- the definitions -------------------------------------------------------------------------------
@@ -221,6 +239,40 @@ def episode_metrics(ep: Episodes, hold_min: float = HOLD_MIN) -> dict[str, torch
         out[k.removesuffix(FLAG_SUFFIX) + "_steps"] = (t[k].squeeze(-1) & alive).sum(1)
     out["_err_settled"] = err_s
     return out
+
+
+def command_smoothness(command: torch.Tensor, alive: torch.Tensor) -> dict[str, torch.Tensor]:
+    """The smoothness metrics [N] (module docstring) of commands ``command`` [N, T, F] over the
+    steps where ``alive`` [N, T] (a prefix of each row), all episodes at once."""
+    f = command.float()
+    alive = alive.bool()
+    valid = (alive[:, 1:] & alive[:, :-1]).unsqueeze(-1)  # [N, T-1, 1] increments inside the episode
+    inc = torch.where(valid, f[:, 1:] - f[:, :-1], torch.zeros((), device=f.device))
+    moves = inc.abs() > REVERSAL_DEADBAND
+    sign = torch.where(moves, torch.sign(inc), torch.zeros_like(inc))
+    # The sign of each fin's last non-zero increment strictly before t: index of the last move
+    # up to t (cummax of its position, -1 before the first), shifted by one step.
+    pos = torch.arange(inc.shape[1], device=f.device).view(1, -1, 1).expand_as(inc)
+    last = torch.where(moves, pos, torch.full_like(pos, -1)).cummax(1).values
+    before = torch.cat((torch.full_like(last[:, :1], -1), last[:, :-1]), 1)
+    prev_sign = torch.where(before >= 0, sign.gather(1, before.clamp_min(0)), torch.zeros_like(sign))
+    reversals = (sign * prev_sign < 0).sum((1, 2)).float()
+    tv = inc.abs().sum(1)  # [N, F]
+    n_inc = valid.squeeze(-1).sum(1).float() * f.shape[-1]  # increments of all fins
+    nan = torch.full_like(n_inc, math.nan)
+    saturated = (f.abs() >= SATURATION) & alive.unsqueeze(-1)
+    return {
+        **{f"tv_fin{k + 1}": tv[:, k] for k in range(f.shape[-1])},
+        "tv_per_step": torch.where(n_inc > 0, tv.sum(1) / n_inc.clamp_min(1), nan),
+        "reversals_per_step": torch.where(n_inc > 0, reversals / n_inc.clamp_min(1), nan),
+        "saturated_fraction": saturated.sum((1, 2)).float()
+        / (alive.sum(1).float() * f.shape[-1]).clamp_min(1),
+    }
+
+
+def smoothness(ep: Episodes) -> dict[str, torch.Tensor]:
+    """``command_smoothness`` of the executed fin commands of every episode of ``ep``."""
+    return command_smoothness(ep.traj["fin_command"], ep.traj["alive"].squeeze(-1))
 
 
 def summarize(metrics: dict[str, torch.Tensor], confidence: float = 0.95) -> dict[str, float]:

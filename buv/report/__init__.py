@@ -8,6 +8,10 @@ By job: ``runs`` finds and groups the runs of a sweep, ``stats`` holds the stati
 scores over the last k evaluations, mean and IQM with stratified bootstrap CIs, probability of
 improvement, performance profiles -- rliable; Kaplan-Meier medians of the censored frames to a
 threshold -- scipy), ``figures`` draws, ``markdown`` writes ``report.md``, ``cli`` parses the command line.
+
+A study dir (``study.json``: ``python -m buv.experiments.table3`` / ``.gompertz``) is not a sweep:
+``python -m buv.report <study dir>`` rebuilds its ``table.md`` from ``episodes.csv`` alone
+(``buv.experiments.studies.report_study``).
 """
 
 from buv.report.markdown import ReportConfig, build_report

@@ -7,6 +7,7 @@ import logging
 import sys
 from pathlib import Path
 
+from buv.experiments.studies import STUDY_FILE, TABLE_FILE, StudyError, report_study
 from buv.report.figures import FORMATS
 from buv.report.markdown import ReportConfig, build_report
 from buv.report.runs import ReportError
@@ -20,8 +21,10 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)
     d = ReportConfig()
     p = argparse.ArgumentParser(prog="python -m buv.report",
-                                description="Aggregate a training multirun into report.md and figures.")
-    p.add_argument("sweep_dir", help="a multirun dir of python -m buv.train -m (or one run dir)")
+                                description="Aggregate a training multirun into report.md and figures, or "
+                                "rebuild a study dir's table.md.")
+    p.add_argument("sweep_dir", help="a multirun dir of python -m buv.train -m (or one run dir), "
+                   "or a study dir (study.json: its table.md is rebuilt from episodes.csv)")
     p.add_argument("--threshold", type=float, default=d.threshold,
                    help=f"score to reach for 'frames to threshold' ({d.threshold})")
     p.add_argument("--metric", default=d.metric,
@@ -36,6 +39,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", default=None, help="output dir (default: the sweep dir)")
     a = p.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
+    if (Path(a.sweep_dir) / STUDY_FILE).is_file():
+        return _study(Path(a.sweep_dir), Path(a.out) if a.out else None)
     cfg = ReportConfig(threshold=a.threshold, metric=a.metric, last_k=a.last_k,
                        n_resamples=a.resamples, seed=a.seed, out_dir=Path(a.out) if a.out else None,
                        format=a.format, titles=a.titles)
@@ -45,4 +50,20 @@ def main(argv: list[str] | None = None) -> int:
         print(f"report error: {err}", file=sys.stderr)
         return 2
     log.info("wrote %s (%d runs, figures: %s)", res["report"], res["runs"], ", ".join(res["figures"]))
+    return 0
+
+
+def _study(study_dir: Path, out: Path | None) -> int:
+    """A study dir of ``buv.experiments.table3``/``.gompertz``: its table from episodes.csv alone
+    (``buv.experiments.studies.report_study``), written to ``table.md`` (in ``out`` if given)."""
+    try:
+        table = report_study(study_dir)
+    except StudyError as err:
+        print(f"report error: {err}", file=sys.stderr)
+        return 2
+    out = out or study_dir
+    out.mkdir(parents=True, exist_ok=True)
+    (out / TABLE_FILE).write_text(table)
+    print(table, end="")
+    log.info("wrote %s", out / TABLE_FILE)
     return 0

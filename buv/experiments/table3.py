@@ -1,0 +1,118 @@
+"""``python -m buv.experiments.table3``: Table III as an evaluation-only sensitivity study -- the
+trained policies (one checkpoint per seed) against three PIDs under state disturbance (noise on
+the observed target position) and control disturbance (noise on the executed fin frequencies),
+from (800, +-200) mm, over a grid of event schedules and noise levels.
+
+    python -m buv.experiments.table3 --checkpoints runs/fig7_ddpg/0 runs/fig7_ddpg/1 ... \\
+        --out docs/results/table3                      # episodes=8 per start, 600 steps, seed 0
+    python -m buv.report docs/results/table3           # table.md again, from episodes.csv alone
+
+Grid (``grid``): the undisturbed reference, then state disturbance std {20, 50} mm and control
+disturbance std {0.25, 0.5} (fin-frequency units), each on the schedules ``SCHEDULES``: events
+starting with probability 0.05 or 0.25 per step and lasting 4 steps, or every step (p = 1,
+duration 1: the event clock restarts an event each step). The PIDs (``pids``): the tuned default
+``PIDConfig()``, the same gains with a filtered derivative (``d_filter``, default 0.5 s: the
+derivative time ``D/P`` of the tuned gains is ~2 s in both loops, tau = Td / 4 sits at the low,
+noise-suppressing end of the usual Td/N, N = 3..20, and is two control periods, so the filter
+cuts the derivative's white-noise variance to ``(1 - a)/(1 + a) = 0.2`` (a = 2/3) while lagging
+the ~2 s derivative action by only 0.5 s) and the untuned prototype gains [4, 0, 4, 15, 0, 20].
+Outputs and statistics: ``buv.experiments.studies``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+
+import torch
+
+from buv.control import PIDConfig
+from buv.experiments.controllers import pid_controller
+from buv.experiments.studies import Condition, StudyError, Unit, load_policies, run_study
+
+__all__ = ["PROTOTYPE_GAINS", "SCHEDULES", "grid", "main", "pids"]
+
+log = logging.getLogger("buv.experiments.table3")
+
+# name -> (probability per control step that an event starts, its duration [control steps])
+SCHEDULES = {"p0.05x4": (0.05, 4), "p0.25x4": (0.25, 4), "every": (1.0, 1)}
+STATE_STDS_MM = (20.0, 50.0)
+CONTROL_STDS = (0.25, 0.5)
+PROTOTYPE_GAINS = dict(p_r=4.0, i_r=0.0, d_r=4.0, p_x=15.0, i_x=0.0, d_x=20.0)  # the untuned prototype
+D_FILTER = 0.5  # [s] the filtered-derivative PID's tau (module docstring)
+BASELINES = ("pid", "pid-dfilter", "pid-prototype")
+
+
+def grid(schedules=tuple(SCHEDULES), state_stds=STATE_STDS_MM, control_stds=CONTROL_STDS,
+         episodes: int = 8, max_steps: int = 600) -> list[Condition]:
+    """The reference and the disturbed conditions, ``episodes`` repeats of each far start."""
+    def cond(name, scenario, overrides, **cols):
+        return Condition(name, scenario, overrides, episodes=episodes, max_steps=max_steps,
+                         columns=cols)
+
+    out = [cond("none", "state_disturbance", {"disturbance.state.enabled": False},
+                disturbance="none", schedule="", prob=0.0, duration=0, std=0.0)]
+    for kind, scenario, stds, key in (("state", "state_disturbance", state_stds, "std_mm"),
+                                      ("control", "control_disturbance", control_stds, "std")):
+        for std in stds:
+            for s in schedules:
+                if s not in SCHEDULES:
+                    raise StudyError(f"schedule {s!r}; one of {list(SCHEDULES)}")
+                p, dur = SCHEDULES[s]
+                out.append(cond(f"{kind} {s} std {std:g}", scenario,
+                                {f"disturbance.{kind}.prob": p, f"disturbance.{kind}.duration": dur,
+                                 f"disturbance.{kind}.{key}": float(std)},
+                                disturbance=kind, schedule=s, prob=p, duration=dur, std=float(std)))
+    return out
+
+
+def pids(d_filter: float = D_FILTER, base_env=None) -> list[Unit]:
+    """The three PID baselines (``BASELINES``), each its own group, in the env config ``base_env``."""
+    cfgs = (PIDConfig(), PIDConfig(d_filter=d_filter), PIDConfig(**PROTOTYPE_GAINS))
+    return [Unit(pid_controller(c, label, base_env), label) for c, label in zip(cfgs, BASELINES, strict=True)]
+
+
+def main(argv: list[str] | None = None) -> int:
+    torch.set_num_threads(1)
+    p = argparse.ArgumentParser(prog="python -m buv.experiments.table3", description=__doc__.split("\n\n")[0])
+    p.add_argument("--checkpoints", nargs="+", required=True,
+                   help="trained policies, one per seed: run dirs, .pt files or a sweep dir")
+    p.add_argument("--checkpoint-name", default="best", choices=("best", "last"),
+                   help="which checkpoint of a run dir (best: best.pt, else last.pt)")
+    p.add_argument("--out", required=True, help="output dir (episodes.csv, study.json, table.md)")
+    p.add_argument("--episodes", type=int, default=8, help="repeats per start (2 starts) (8)")
+    p.add_argument("--max-steps", type=int, default=600, help="episode length [control steps] (600)")
+    p.add_argument("--seed", type=int, default=0, help="eval seed: env seed and bootstrap (0)")
+    p.add_argument("--schedules", nargs="+", default=list(SCHEDULES), choices=list(SCHEDULES),
+                   help="event schedules (all)")
+    p.add_argument("--state-std", nargs="*", type=float, default=list(STATE_STDS_MM),
+                   help="state-disturbance stds [mm] (20 50)")
+    p.add_argument("--control-std", nargs="*", type=float, default=list(CONTROL_STDS),
+                   help="control-disturbance stds [fin-frequency units] (0.25 0.5)")
+    p.add_argument("--d-filter", type=float, default=D_FILTER,
+                   help=f"tau [s] of the filtered-derivative PID ({D_FILTER})")
+    p.add_argument("--resamples", type=int, default=2000, help="bootstrap resamples (2000)")
+    a = p.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    try:
+        for key in ("episodes", "max_steps", "resamples"):
+            if getattr(a, key) < 1:
+                raise StudyError(f"--{key.replace('_', '-')}={getattr(a, key)}: must be >= 1")
+        PIDConfig(d_filter=a.d_filter).validate()
+        units = load_policies(a.checkpoints, a.checkpoint_name)
+        conditions = grid(a.schedules, a.state_std, a.control_std, a.episodes, a.max_steps)
+        table = run_study(
+            "table3", conditions, units + pids(a.d_filter, units[0].controller.base_env), a.out,
+            a.seed, {"kind": "policy_vs_baselines", "baselines": list(BASELINES),
+                     "keys": ["condition"], "resamples": a.resamples, "bootstrap_seed": a.seed},
+            config={k: v for k, v in vars(a).items()})
+    except (StudyError, ValueError) as err:
+        print(f"table3 error: {err}", file=sys.stderr)
+        return 2
+    log.info("%s", table)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
