@@ -143,7 +143,7 @@ def test_paired_bootstrap():
 def _tiny_table3(sweep, out, seed=0):
     units = load_policies(str(sweep))
     conds = table3.grid(["every"], [50.0], [], episodes=1, max_steps=30)
-    return run_study("table3", conds, units + table3.pids(0.5, units[0].controller.base_env), out,
+    return run_study("table3", conds, units + table3.pids(table3.D_FILTER, units[0].controller.base_env), out,
                      seed, {"kind": "policy_vs_baselines", "baselines": list(table3.BASELINES),
                             "resamples": 200, "bootstrap_seed": seed})
 
@@ -168,7 +168,7 @@ def test_tiny_table3_is_reproducible_and_its_table_rebuilds_from_the_csv(sweep, 
         assert (r["reached"] == "True") == (r["control_steps"] != "nan")
     study = json.loads((tmp_path / "a" / STUDY_FILE).read_text())
     assert [c["policy_seed"] for c in study["controllers"]][:2] == [0, 1]
-    assert study["controllers"][3]["gains"]["d_filter"] == 0.5
+    assert study["controllers"][3]["gains"]["d_filter"] == table3.D_FILTER > 0
     assert study["controllers"][4]["gains"]["d_r"] == 4.0
     assert "wall_time_s" in study and study["conditions"][1]["prob"] == 1.0
     assert study["env_seed"] == RunSeeds(0).seed("episodes")

@@ -11,11 +11,13 @@ Grid (``grid``): the undisturbed reference, then state disturbance std {20, 50} 
 disturbance std {0.25, 0.5} (fin-frequency units), each on the schedules ``SCHEDULES``: events
 starting with probability 0.05 or 0.25 per step and lasting 4 steps, or every step (p = 1,
 duration 1: the event clock restarts an event each step). The PIDs (``pids``): the tuned default
-``PIDConfig()``, the same gains with a filtered derivative (``d_filter``, default 0.5 s: the
-derivative time ``D/P`` of the tuned gains is ~2 s in both loops, tau = Td / 4 sits at the low,
-noise-suppressing end of the usual Td/N, N = 3..20, and is two control periods, so the filter
-cuts the derivative's white-noise variance to ``(1 - a)/(1 + a) = 0.2`` (a = 2/3) while lagging
-the ~2 s derivative action by only 0.5 s) and the untuned prototype gains [4, 0, 4, 15, 0, 20].
+``PIDConfig()``, the same gains with a filtered derivative (``d_filter``, default 0.25 s, one
+control period: ``a = 0.5``, which cuts the derivative's white-noise variance to ``(1 - a)/(1 + a)
+= 1/3``; the strongest filter of {0.05, 0.1, 0.125, 0.25, 0.5} s that still holds the *undisturbed*
+far starts with the tuned gains -- 41 control steps instead of 29, success kept -- while 0.5 s
+lags the derivative damping (D/P ~ 2 s in both loops) enough to lose the hold: hold fraction 0.46,
+no success; chosen on the undisturbed reference only, never on a disturbed condition) and the
+untuned prototype gains [4, 0, 4, 15, 0, 20].
 Outputs and statistics: ``buv.experiments.studies``.
 """
 
@@ -40,7 +42,7 @@ SCHEDULES = {"p0.05x4": (0.05, 4), "p0.25x4": (0.25, 4), "every": (1.0, 1)}
 STATE_STDS_MM = (20.0, 50.0)
 CONTROL_STDS = (0.25, 0.5)
 PROTOTYPE_GAINS = dict(p_r=4.0, i_r=0.0, d_r=4.0, p_x=15.0, i_x=0.0, d_x=20.0)  # the untuned prototype
-D_FILTER = 0.5  # [s] the filtered-derivative PID's tau (module docstring)
+D_FILTER = 0.25  # [s] the filtered-derivative PID's tau (module docstring)
 BASELINES = ("pid", "pid-dfilter", "pid-prototype")
 
 
