@@ -145,7 +145,7 @@ def _tiny_table3(sweep, out, seed=0):
     conds = table3.grid(["every"], [50.0], [], episodes=1, max_steps=30)
     return run_study("table3", conds, units + table3.pids(table3.D_FILTER, units[0].controller.base_env), out,
                      seed, {"kind": "policy_vs_baselines", "baselines": list(table3.BASELINES),
-                            "resamples": 200, "bootstrap_seed": seed})
+                            "reference": table3.REFERENCE, "resamples": 200, "bootstrap_seed": seed})
 
 
 def _rows(path):
@@ -173,7 +173,7 @@ def test_tiny_table3_is_reproducible_and_its_table_rebuilds_from_the_csv(sweep, 
     assert "wall_time_s" in study and study["conditions"][1]["prob"] == 1.0
     assert study["env_seed"] == RunSeeds(0).seed("episodes")
     assert (tmp_path / "a" / TABLE_FILE).read_text() == table == report_study(tmp_path / "a")
-    assert "## Verdict" in table and "never reached" in table
+    assert "## Verdict" in table and "never reached" in table and "Undisturbed reference (none)" in table
     # python -m buv.report on a study dir rebuilds table.md from episodes.csv alone
     (tmp_path / "a" / TABLE_FILE).unlink()
     assert report_main([str(tmp_path / "a")]) == 0

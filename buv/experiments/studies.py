@@ -223,6 +223,12 @@ def paired_bootstrap(d: np.ndarray, rng: np.random.Generator, resamples: int,
     return est, float(lo), float(hi)
 
 
+def _unit_means(d: np.ndarray) -> np.ndarray:
+    """[units] each unit's mean over its finite entries of ``d`` [units, episodes] (NaN if none)."""
+    ok = np.isfinite(d)
+    return np.where(ok.any(1), np.where(ok, d, 0.0).sum(1) / np.maximum(ok.sum(1), 1), math.nan)
+
+
 def _matrix(df: pd.DataFrame, metric: str) -> np.ndarray:
     """[units, episodes] of ``metric`` (rows: ``unit``, columns: ``episode``)."""
     return df.pivot(index="unit", columns="episode", values=metric).to_numpy(dtype=float)
@@ -320,7 +326,7 @@ def _policy_vs_baselines(study: dict, df: pd.DataFrame) -> list[str]:
                 row.append((est, lo, hi, d))
                 signs.append(_sign(lo, hi))
             (s, c, st) = row
-            per_seed = np.nanmean(c[3], axis=1)
+            per_seed = _unit_means(c[3])
             pairs = int(np.isfinite(st[3]).sum())
             up, down = signs[0] > 0 or signs[1] > 0, signs[0] < 0 or signs[1] < 0
             reading = "mixed" if up and down else "PID worse" if up else "PID better" if down else "-"
@@ -329,6 +335,10 @@ def _policy_vs_baselines(study: dict, df: pd.DataFrame) -> list[str]:
                          f"{per_seed.min():+.1f} to {per_seed.max():+.1f} | "
                          f"{_ci(*st[:3], '{:+.1f}')} ({pairs}) | {reading} |")
     lines += ["", "## Verdict", ""]
+    ref = comp.get("reference")
+    if ref in readings:
+        lines.append(f"Undisturbed reference ({ref}): " + ", ".join(
+            f"{b}: {v}" for b, v in readings.pop(ref).items()) + ".")
     every = [c for c, r in readings.items() if all(v == "PID worse" for v in r.values())]
     some = {c: [b for b, v in r.items() if v == "PID worse"] for c, r in readings.items()}
     some = {c: bs for c, bs in some.items() if bs and c not in every}
@@ -378,9 +388,9 @@ def _treatment(study: dict, df: pd.DataFrame) -> list[str]:
             d = x - y
             est, lo, hi = paired_bootstrap(d, rng, reps)
             signs[key] = _sign(lo, hi)
-            per = np.nanmean(d, axis=1) if np.isfinite(d).any() else np.array([math.nan])
-            per_txt = (f"{_num(np.nanmin(per), fmt)} to {_num(np.nanmax(per), fmt)}"
-                       if len(per) > 1 else "")
+            per = _unit_means(d)
+            per = per[np.isfinite(per)]
+            per_txt = f"{_num(per.min(), fmt)} to {_num(per.max(), fmt)}" if len(d) > 1 and len(per) else ""
             if key == "control_steps":
                 extra = f" ({int(np.isfinite(d).sum())})"
                 off_txt = f"{_num(off.loc[off.reached, key].mean(), '{:.1f}')} ({int(off.reached.sum())}/{len(off)})"

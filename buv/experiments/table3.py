@@ -44,6 +44,7 @@ CONTROL_STDS = (0.25, 0.5)
 PROTOTYPE_GAINS = dict(p_r=4.0, i_r=0.0, d_r=4.0, p_x=15.0, i_x=0.0, d_x=20.0)  # the untuned prototype
 D_FILTER = 0.25  # [s] the filtered-derivative PID's tau (module docstring)
 BASELINES = ("pid", "pid-dfilter", "pid-prototype")
+REFERENCE = "none"  # the undisturbed condition's name
 
 
 def grid(schedules=tuple(SCHEDULES), state_stds=STATE_STDS_MM, control_stds=CONTROL_STDS,
@@ -53,7 +54,7 @@ def grid(schedules=tuple(SCHEDULES), state_stds=STATE_STDS_MM, control_stds=CONT
         return Condition(name, scenario, overrides, episodes=episodes, max_steps=max_steps,
                          columns=cols)
 
-    out = [cond("none", "state_disturbance", {"disturbance.state.enabled": False},
+    out = [cond(REFERENCE, "state_disturbance", {"disturbance.state.enabled": False},
                 disturbance="none", schedule="", prob=0.0, duration=0, std=0.0)]
     for kind, scenario, stds, key in (("state", "state_disturbance", state_stds, "std_mm"),
                                       ("control", "control_disturbance", control_stds, "std")):
@@ -107,7 +108,7 @@ def main(argv: list[str] | None = None) -> int:
         table = run_study(
             "table3", conditions, units + pids(a.d_filter, units[0].controller.base_env), a.out,
             a.seed, {"kind": "policy_vs_baselines", "baselines": list(BASELINES),
-                     "keys": ["condition"], "resamples": a.resamples, "bootstrap_seed": a.seed},
+                     "reference": REFERENCE, "keys": ["condition"], "resamples": a.resamples, "bootstrap_seed": a.seed},
             config={k: v for k, v in vars(a).items()})
     except (StudyError, ValueError) as err:
         print(f"table3 error: {err}", file=sys.stderr)
