@@ -31,7 +31,7 @@ __all__ = ["grid", "main"]
 log = logging.getLogger("buv.experiments.gompertz")
 
 
-def grid(episodes: int = 4, random_starts: int = 32) -> list[Condition]:
+def grid(episodes: int = 8, random_starts: int = 64) -> list[Condition]:
     """Each start set with the shaping off, then on (the pairs the comparison takes)."""
     sets = [Condition("static", "static")]
     if random_starts:
@@ -50,9 +50,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--checkpoint-name", default="best", choices=("best", "last"),
                    help="which checkpoint of a run dir (best: best.pt, else last.pt)")
     p.add_argument("--out", required=True, help="output dir (episodes.csv, study.json, table.md)")
-    p.add_argument("--episodes", type=int, default=4, help="repeats per start of the line target (4)")
-    p.add_argument("--random-starts", type=int, default=32,
-                   help="random starts of static-random (32; 0: leave that condition out)")
+    p.add_argument("--episodes", type=int, default=8, help="repeats per start of the line target (8)")
+    p.add_argument("--random-starts", type=int, default=64,
+                   help="random starts of static-random (64; 0: leave that condition out)")
     p.add_argument("--seed", type=int, default=0, help="eval seed: env seed and bootstrap (0)")
     p.add_argument("--resamples", type=int, default=2000, help="bootstrap resamples (2000)")
     a = p.parse_args(argv)

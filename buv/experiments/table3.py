@@ -4,7 +4,7 @@ the observed target position) and control disturbance (noise on the executed fin
 from (800, +-200) mm, over a grid of event schedules and noise levels.
 
     python -m buv.experiments.table3 --checkpoints runs/fig7_ddpg/0 runs/fig7_ddpg/1 ... \\
-        --out docs/results/table3                      # episodes=8 per start, 600 steps, seed 0
+        --out docs/results/table3                      # 16 per start, 600 steps, seed 0
     python -m buv.report docs/results/table3           # table.md again, from episodes.csv alone
 
 Grid (``grid``): the undisturbed reference, then state disturbance std {20, 50} mm and control
@@ -48,7 +48,7 @@ REFERENCE = "none"  # the undisturbed condition's name
 
 
 def grid(schedules=tuple(SCHEDULES), state_stds=STATE_STDS_MM, control_stds=CONTROL_STDS,
-         episodes: int = 8, max_steps: int = 600) -> list[Condition]:
+         episodes: int = 16, max_steps: int = 600) -> list[Condition]:
     """The reference and the disturbed conditions, ``episodes`` repeats of each far start."""
     def cond(name, scenario, overrides, **cols):
         return Condition(name, scenario, overrides, episodes=episodes, max_steps=max_steps,
@@ -84,7 +84,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--checkpoint-name", default="best", choices=("best", "last"),
                    help="which checkpoint of a run dir (best: best.pt, else last.pt)")
     p.add_argument("--out", required=True, help="output dir (episodes.csv, study.json, table.md)")
-    p.add_argument("--episodes", type=int, default=8, help="repeats per start (2 starts) (8)")
+    p.add_argument("--episodes", type=int, default=16,
+                   help="repeats per start (2 starts) (16: a batch of 32 costs what one of 16 does)")
     p.add_argument("--max-steps", type=int, default=600, help="episode length [control steps] (600)")
     p.add_argument("--seed", type=int, default=0, help="eval seed: env seed and bootstrap (0)")
     p.add_argument("--schedules", nargs="+", default=list(SCHEDULES), choices=list(SCHEDULES),
