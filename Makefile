@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: setup constraints train test lint bench clean results-fig7 results-table2
+.PHONY: setup constraints train test lint bench clean results-fig7 results-table2 results-table3 results-gompertz
 
 # The extras the tests exercise (the [ray] one needs its own environment: see pyproject.toml).
 EXTRAS := dev,export,video,optuna,bench
@@ -66,6 +66,19 @@ results-table2: runs/table2/.done runs/fig7_ddpg/.done
 	$(PY) -m buv.experiments.results runs/table2 --out docs/results/table2
 	$(PY) -m buv.experiments.results runs/fig7_ddpg --out docs/results/table2 --where supervision=pid --relabel +table2_method=method4 experiment=table2
 	$(PY) -m buv.report docs/results/table2
+
+# Table III's sensitivity and the Gompertz claim: evaluation-only studies of Fig. 7's DDPG + PID
+# policies (jobs 0-4 of runs/fig7_ddpg: supervision=pid, seeds 0-4; the studies refuse two
+# checkpoints of one seed).
+FIG7_PID_RUNS ?= $(foreach j,0 1 2 3 4,runs/fig7_ddpg/$(j))
+
+results-table3: runs/fig7_ddpg/.done
+	rm -rf docs/results/table3
+	$(PY) -m buv.experiments.table3 --checkpoints $(FIG7_PID_RUNS) --out docs/results/table3
+
+results-gompertz: runs/fig7_ddpg/.done
+	rm -rf docs/results/gompertz
+	$(PY) -m buv.experiments.gompertz --checkpoints $(FIG7_PID_RUNS) --out docs/results/gompertz
 
 clean:
 	rm -rf .pytest_cache .ruff_cache .hypothesis
