@@ -13,7 +13,6 @@ from torchrl.envs.utils import check_env_specs, step_mdp  # noqa: E402
 
 from buv.config import load_config  # noqa: E402
 from buv.control import PIDConfig, PIDSupervisor  # noqa: E402
-from buv.control.pid import STATE_DIM  # noqa: E402
 from buv.control.tune import evaluate, quantize  # noqa: E402
 from buv.envs.task import StartConfig, TaskConfig  # noqa: E402
 from buv.envs.tracking import BUVTrackingEnv  # noqa: E402
@@ -90,7 +89,7 @@ def test_eq17_hand_case_two_steps():
     expect1 = [1.0 * f_r + 0.8 * f_x, 0.5 * -f_r + 1.2 * f_x]  # 0.4605, 0.26575
     torch.testing.assert_close(td["pid_action"][0], torch.tensor(expect1))
     torch.testing.assert_close(td["next", "pid_state"][0],
-                               torch.tensor([0.025, 0.025, 0.1, 0.1, 1.0, 0.0, 0.0]))
+                               torch.tensor([0.025, 0.025, 0.1, 0.1, 1.0]))
     # Step 2: dpsi = 0.06, dx = 0.06; integrals 0.04; derivatives (0.06 - 0.1) / 0.25 = -0.16.
     td = act(pid, [[0.46, 0.0, 0.06]], state=td["next", "pid_state"])
     f_r = 2.0 * 0.06 + 0.5 * 0.04 + 0.1 * -0.16  # 0.124
@@ -98,7 +97,7 @@ def test_eq17_hand_case_two_steps():
     expect2 = [f_r + 0.8 * f_x, -0.5 * f_r + 1.2 * f_x]  # 0.2552, 0.1348
     torch.testing.assert_close(td["pid_action"][0], torch.tensor(expect2))
     torch.testing.assert_close(td["next", "pid_state"][0],
-                               torch.tensor([0.04, 0.04, 0.06, 0.06, 1.0, -0.16, -0.16]))
+                               torch.tensor([0.04, 0.04, 0.06, 0.06, 1.0]))
 
 
 def test_clip_and_anti_windup():
@@ -153,7 +152,7 @@ def test_check_env_specs_with_primer():
     env = paper_env(pid)
     check_env_specs(env)
     td = env.reset()
-    assert td["pid_state"].shape == (4, STATE_DIM) and (td["pid_state"] == 0).all()
+    assert td["pid_state"].shape == (4, 5) and (td["pid_state"] == 0).all()
 
 
 def test_partial_reset_zeroes_only_masked_state():

@@ -19,6 +19,7 @@ from test_eval import _env
 
 from buv import evaluation, make_env
 from buv.control import PIDConfig, PIDSupervisor
+from buv.control.pid import FILTERED_STATE_DIM, STATE_DIM
 from buv.evaluation import REVERSAL_DEADBAND, command_smoothness
 from buv.experiments import gompertz, table3
 from buv.experiments.studies import (
@@ -81,6 +82,8 @@ def test_no_filter_is_the_unfiltered_law_and_the_filter_smooths_noise():
     default = PIDSupervisor(PIDConfig(), control_dt=0.25)
     explicit = PIDSupervisor(PIDConfig(d_filter=0.0), control_dt=0.25)
     assert torch.equal(_drive(default, noisy), _drive(explicit, noisy))
+    assert default.state_dim == STATE_DIM == 5  # the layout earlier checkpoints carry
+    assert _d_only(0.5).state_dim == FILTERED_STATE_DIM
     filtered = _drive(_d_only(0.5), noisy)
     assert filtered[:, 0].std() < 0.6 * raw[:, 0].std()  # theory: sqrt(0.2) = 0.45 of it
     ramp = torch.linspace(0.0, 1.0, 200)  # a constant derivative: the filter converges to it

@@ -16,10 +16,11 @@ derivative used is ``D_f[t] = a D_f[t-1] + (1 - a) d[t]`` with ``a = tau / (tau 
 (backward-Euler discretisation of ``tau dD_f/dt + D_f = d``), ``d`` the finite-difference
 derivative. ``tau = 0`` (the default) is no filter: ``D_f = d``, the unfiltered law bit for bit.
 
-The controller is recurrent: the integrals, the previous errors (for the derivative) and the
-filtered derivatives live in the tensordict under ``pid_state`` [N, 7] = (int dpsi [rad s],
-int dx [m s], previous dpsi [rad], previous dx [m], has_prev flag as float, filtered d(dpsi)/dt
-[rad/s], filtered d(dx)/dt [m/s]), read from the root and written to ``("next", "pid_state")``
+The controller is recurrent: the integrals and the previous errors (for the derivative) live in the
+tensordict under ``pid_state`` [N, 5] = (int dpsi [rad s], int dx [m s], previous dpsi [rad],
+previous dx [m], has_prev flag as float) -- with the filter, [N, 7]: the filtered d(dpsi)/dt
+[rad/s] and d(dx)/dt [m/s] appended (``PIDSupervisor.state_dim``; the unfiltered layout is the
+one checkpoints of earlier runs carry) -- read from the root and written to ``("next", "pid_state")``
 -- TorchRL's ``LSTMModule`` pattern -- so that the state resets with the environment. Append
 ``PIDSupervisor.make_primer()`` to the env to declare the key and zero it at (partial) resets.
 The derivative on the first step after a reset is 0 (has_prev = 0).
@@ -48,8 +49,9 @@ if TYPE_CHECKING:
 
 GAIN_NAMES = ("p_r", "i_r", "d_r", "p_x", "i_x", "d_x")
 WEIGHT_NAMES = ("rho_r1", "rho_r2", "rho_x1", "rho_x2")
-STATE_DIM = 7  # int_dpsi, int_dx, prev_dpsi, prev_dx, has_prev, filtered der_r, filtered der_x
-INT_DPSI, INT_DX, PREV_DPSI, PREV_DX, HAS_PREV, DER_R, DER_X = range(STATE_DIM)
+STATE_DIM = 5  # int_dpsi, int_dx, prev_dpsi, prev_dx, has_prev
+FILTERED_STATE_DIM = 7  # ... and the filtered der_r, der_x (d_filter > 0)
+INT_DPSI, INT_DX, PREV_DPSI, PREV_DX, HAS_PREV, DER_R, DER_X = range(FILTERED_STATE_DIM)
 
 
 @dataclass
@@ -103,7 +105,7 @@ class PIDConfig:
 class PIDSupervisor(TensorDictModuleBase):
     """Batched PID of eq. 17 as a TensorDict module.
 
-    Reads ``target_key`` [N, 3] (x_o, y_o [m], bearing [rad]) and ``state_key`` [N, 7] (zeros if
+    Reads ``target_key`` [N, 3] (x_o, y_o [m], bearing [rad]) and ``state_key`` [N, state_dim] (zeros if
     absent), writes the clipped fin frequencies [N, 2] to ``out_key`` and the updated state to
     ``("next", state_key)``. With ``out_key="action"`` it is a complete policy for
     ``BUVTrackingEnv``.
@@ -133,6 +135,7 @@ class PIDSupervisor(TensorDictModuleBase):
         self.control_dt = float(control_dt)
         self.x_c = float(workspace_center[0])
         self.d_alpha = config.d_filter / (config.d_filter + self.control_dt)  # 0: no filter
+        self.state_dim = FILTERED_STATE_DIM if self.d_alpha > 0 else STATE_DIM
         self.target_key, self.state_key, self.out_key = target_key, state_key, out_key
         self.in_keys = [target_key, state_key]
         state_next = ("next", *state_key) if isinstance(state_key, tuple) else ("next", state_key)
@@ -155,7 +158,7 @@ class PIDSupervisor(TensorDictModuleBase):
     # --- the control law ----------------------------------------------------------------------
     def control(self, target_body: torch.Tensor, state: torch.Tensor
                 ) -> tuple[torch.Tensor, torch.Tensor]:
-        """Eq. 17 on tensors: returns (action [..., 2] in [-1, 1], new state [..., 5])."""
+        """Eq. 17 on tensors: returns (action [..., 2] in [-1, 1], new state [..., state_dim])."""
         dt = self.control_dt
         g = self.gains
         p_r, i_r, d_r, p_x, i_x, d_x = g.unbind(-1)
@@ -169,10 +172,12 @@ class PIDSupervisor(TensorDictModuleBase):
         zero = torch.zeros_like(dpsi)
         der_r = torch.where(has_prev, ssa(dpsi - state[..., PREV_DPSI]) / dt, zero)
         der_x = torch.where(has_prev, (dx - state[..., PREV_DX]) / dt, zero)
+        kept = (int_r, int_x, dpsi, dx, torch.ones_like(dpsi))
         if self.d_alpha > 0:
             a = self.d_alpha
             der_r = a * state[..., DER_R] + (1 - a) * der_r
             der_x = a * state[..., DER_X] + (1 - a) * der_x
+            kept += (der_r, der_x)
         f_r1 = p_r * dpsi + i_r * int_r + d_r * der_r
         f_r2 = -f_r1
         f_x1 = p_x * dx + i_x * int_x + d_x * der_x
@@ -180,14 +185,14 @@ class PIDSupervisor(TensorDictModuleBase):
         f1 = rho_r1 * f_r1 + rho_x1 * f_x1
         f2 = rho_r2 * f_r2 + rho_x2 * f_x2
         action = torch.stack((f1, f2), -1).clamp(-1.0, 1.0)
-        new_state = torch.stack((int_r, int_x, dpsi, dx, torch.ones_like(dpsi), der_r, der_x), -1)
+        new_state = torch.stack(kept, -1)
         return action, new_state
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         tb = tensordict.get(self.target_key)
         state = tensordict.get(self.state_key, None)
         if state is None:
-            state = torch.zeros(*tb.shape[:-1], STATE_DIM, dtype=tb.dtype, device=tb.device)
+            state = torch.zeros(*tb.shape[:-1], self.state_dim, dtype=tb.dtype, device=tb.device)
         action, new_state = self.control(tb, state)
         tensordict.set(self.out_key, action)
         tensordict.set(self.out_keys[1], new_state)
@@ -195,9 +200,9 @@ class PIDSupervisor(TensorDictModuleBase):
 
     # --- environment side ------------------------------------------------------------------------
     def make_primer(self) -> TensorDictPrimer:
-        """A ``TensorDictPrimer`` declaring ``state_key`` [STATE_DIM] (expanded to the env's batch),
+        """A ``TensorDictPrimer`` declaring ``state_key`` [state_dim] (expanded to the env's batch),
         zeroed at every reset, partial resets included (the unreset vehicles keep theirs)."""
-        return TensorDictPrimer({self.state_key: Unbounded(shape=(STATE_DIM,))},
+        return TensorDictPrimer({self.state_key: Unbounded(shape=(self.state_dim,))},
                                 default_value=0.0, expand_specs=True)
 
 
@@ -211,4 +216,5 @@ def make_pid(config: PIDConfig | None, sim: SimConfig, task: TaskConfig, *,
                          gains=gains)
 
 
-__all__ = ["GAIN_NAMES", "PIDConfig", "PIDSupervisor", "STATE_DIM", "WEIGHT_NAMES", "make_pid"]
+__all__ = ["FILTERED_STATE_DIM", "GAIN_NAMES", "PIDConfig", "PIDSupervisor", "STATE_DIM",
+           "WEIGHT_NAMES", "make_pid"]

@@ -32,7 +32,7 @@ from dataclasses import dataclass, replace
 import torch
 from torchrl.envs import TransformedEnv
 
-from buv.control.pid import GAIN_NAMES, STATE_DIM, PIDConfig, make_pid
+from buv.control.pid import GAIN_NAMES, PIDConfig, make_pid
 from buv.envs.task import TaskConfig
 from buv.envs.tracking import BUVTrackingEnv
 from buv.evaluation import HOLD_MIN, outcome
@@ -115,7 +115,7 @@ def _evaluate_chunk(gains, config, sim, task, max_steps, quantized) -> Evaluatio
     pid = make_pid(config, sim, task, out_key="action",
                    gains=gains.repeat_interleave(NUM_STARTS, 0))
     td = env.reset()
-    td.set("pid_state", torch.zeros(n, STATE_DIM))
+    td.set("pid_state", torch.zeros(n, pid.state_dim))
     term = torch.zeros(n, 1, dtype=torch.bool)
     for _ in range(max_steps):
         pid(td)
