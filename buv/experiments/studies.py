@@ -34,6 +34,7 @@ episodes, the same episode indices for both sides so pairs stay paired; percenti
 from __future__ import annotations
 
 import json
+import logging
 import math
 import subprocess
 import time
@@ -59,6 +60,8 @@ from buv.seeding import RunSeeds
 
 __all__ = ["Condition", "StudyError", "Unit", "load_policies", "paired_bootstrap", "report_study",
            "run_study"]
+
+log = logging.getLogger("buv.experiments.studies")
 
 STUDY_FILE, EPISODES_FILE, TABLE_FILE = "study.json", "episodes.csv", "table.md"
 POLICY = "policy"  # the group of the trained policies
@@ -172,6 +175,8 @@ def run_study(kind: str, conditions: Sequence[Condition], units: Sequence[Unit],
                 ep, m, condition=cond.name, **dict(cond.columns), gompertz=cond.gompertz,
                 controller=u.group, unit=u.controller.label,
                 policy_seed="" if u.policy_seed is None else u.policy_seed))
+        log.info("%s: %d controllers x %d episodes (%.0f s)", cond.name, len(units), n,
+                 time.perf_counter() - t0)
     write_csv(out / EPISODES_FILE, rows)
     study = {
         "kind": kind,
