@@ -176,7 +176,7 @@ def test_tiny_table3_is_reproducible_and_its_table_rebuilds_from_the_csv(sweep, 
     assert "wall_time_s" in study and study["conditions"][1]["prob"] == 1.0
     assert study["env_seed"] == RunSeeds(0).seed("episodes")
     assert (tmp_path / "a" / TABLE_FILE).read_text() == table == report_study(tmp_path / "a")
-    assert "## Verdict" in table and "never reached" in table and "Undisturbed reference (none)" in table
+    assert "## Verdict" in table and "never reached" in table and "Undisturbed reference (none;" in table
     # python -m buv.report on a study dir rebuilds table.md from episodes.csv alone
     (tmp_path / "a" / TABLE_FILE).unlink()
     assert report_main([str(tmp_path / "a")]) == 0

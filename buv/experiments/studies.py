@@ -342,7 +342,8 @@ def _policy_vs_baselines(study: dict, df: pd.DataFrame) -> list[str]:
     lines += ["", "## Verdict", ""]
     ref = comp.get("reference")
     if ref in readings:
-        lines.append(f"Undisturbed reference ({ref}): " + ", ".join(
+        lines.append(f"Undisturbed reference ({ref}; deterministic: the repeats of a start are "
+                     "copies, so its CIs are those of the starts): " + ", ".join(
             f"{b}: {v}" for b, v in readings.pop(ref).items()) + ".")
     every = [c for c, r in readings.items() if all(v == "PID worse" for v in r.values())]
     some = {c: [b for b, v in r.items() if v == "PID worse"] for c, r in readings.items()}
