@@ -131,3 +131,15 @@ def test_committed_report_is_recomputed_from_the_raw_results(exp: Path, tmp_path
 
 def test_there_are_committed_results_to_recompute():
     assert {p.name for p in TRAINING_RESULTS} >= {"fig7", "table2"}
+
+
+def test_iqm_is_rliables_trimmed_mean():
+    from scipy.stats import trim_mean
+
+    from buv.report.stats import iqm
+
+    rng = np.random.default_rng(0)
+    for n in (1, 2, 3, 4, 5, 8, 33):
+        x = rng.normal(size=(n, 1))
+        assert iqm(x) == pytest.approx(trim_mean(x, 0.25, axis=None), abs=1e-12)
+    assert iqm(np.array([0.0, 1.0, 1.0, 1.0, 100.0])) == 1.0  # the outlier is cut

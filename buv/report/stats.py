@@ -107,6 +107,15 @@ def time_to_threshold(frames: np.ndarray, values: np.ndarray, threshold: float
     return (float(frames[-1]) if len(frames) else math.nan), False
 
 
+def iqm(scores: np.ndarray) -> float:
+    """The interquartile mean: the mean of the scores left after cutting ``int(0.25 n)`` from each
+    end of the sorted scores -- rliable's ``aggregate_iqm`` (``scipy.stats.trim_mean(scores, 0.25,
+    axis=None)``) without scipy's per-call overhead, which made the bootstrap 50x slower."""
+    x = np.sort(np.asarray(scores, float).ravel())
+    cut = int(0.25 * x.size)
+    return float(x[cut:x.size - cut].mean())
+
+
 # --- a group of runs ----------------------------------------------------------------------------------
 def aggregate(scores: Mapping[str, Sequence[float]], reps: int = 5000, seed: int = 0
               ) -> dict[str, dict[str, Estimate]]:
@@ -122,7 +131,7 @@ def aggregate(scores: Mapping[str, Sequence[float]], reps: int = 5000, seed: int
         return out
 
     def fn(x):
-        return np.array([metrics.aggregate_mean(x), metrics.aggregate_iqm(x)])
+        return np.array([metrics.aggregate_mean(x), iqm(x)])
 
     points, cis = _interval_estimates(usable, fn, reps, seed, "report.aggregate")
     for g, s in usable.items():

@@ -1,0 +1,4 @@
+- +fig7_algo=ddpg
+- supervision=pid
+- seed=0
+- experiment=fig7

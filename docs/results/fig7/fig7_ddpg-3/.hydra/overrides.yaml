@@ -1,0 +1,4 @@
+- +fig7_algo=ddpg
+- supervision=pid
+- seed=3
+- experiment=fig7

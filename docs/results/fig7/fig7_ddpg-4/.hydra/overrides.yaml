@@ -1,0 +1,4 @@
+- +fig7_algo=ddpg
+- supervision=pid
+- seed=4
+- experiment=fig7
