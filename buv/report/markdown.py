@@ -210,7 +210,8 @@ def build_report(sweep_dir: str | Path, cfg: ReportConfig | None = None) -> dict
 
 
 HELD_OUT = (("success_rate", "success", "{:.2f}", "{:+.2f}"),
-            ("cumulative_reward", "cum. reward", "{:.1f}", "{:+.1f}"))
+            ("cumulative_reward", "cum. reward", "{:.1f}", "{:+.1f}"),
+            ("control_steps", "control steps (reached)", "{:.1f}", "{:+.1f}"))
 
 
 def _held_out_section(groups: dict[str, list[Run]], result: dict, ns: int, seed: int) -> list[str]:
@@ -268,7 +269,9 @@ def _held_out_section(groups: dict[str, list[Run]], result: dict, ns: int, seed:
         lines += ["", "### Differences on the held-out test", "",
                   "X - Y of the mean over seeds, 95% bootstrap CI (each group's seeds resampled), "
                   "and the two-sided permutation p-value (exact over every relabelling of the "
-                  "seeds when there are at most 20,000).", "",
+                  "seeds when there are at most 20,000). Control steps: each seed's mean over its "
+                  "reached test episodes; a seed that reached none is left out (censored), and "
+                  "the n per side says so.", "",
                   "| X | Y | " + " | ".join(f"{n}: X - Y [95% CI] | p" for _, n, _, _ in HELD_OUT)
                   + " |", "|" + "---|" * (2 + 2 * len(HELD_OUT))]
         for a, b in itertools.combinations(labels, 2):
@@ -276,6 +279,7 @@ def _held_out_section(groups: dict[str, list[Run]], result: dict, ns: int, seed:
             for m, _, _, dspec in HELD_OUT:
                 d = difference(per_run[a][m], per_run[b][m], ns, seed)
                 result.setdefault("held_out_difference", {}).setdefault(key, {})[m] = d.__dict__
-                cells += [d.fmt(dspec), d.fmt_p()]
+                n = f" (n={d.n_x}, {d.n_y})" if m == "control_steps" else ""
+                cells += [d.fmt(dspec) + n, d.fmt_p()]
             lines.append(f"| {a} | {b} | " + " | ".join(cells) + " |")
     return lines
