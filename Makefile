@@ -44,7 +44,7 @@ bench: setup
 # A sweep that finished is not re-run (runs/<sweep>/.done); `rm -r runs/<sweep>` to redo it.
 SEEDS ?= 0,1,2,3,4
 FIG7_ALGOS ?= ddpg td3 sac
-TABLE2_METHODS ?= method1,method2,method3,method5
+TABLE2_METHODS ?= method5,method1,method3,method2   # the paper's best first: a sweep cut short keeps it
 
 runs/fig7_%/.done: | setup
 	$(PY) -m buv.train -m experiment=fig7 +fig7_algo=$* seed=$(SEEDS) hydra.sweep.dir=runs/fig7_$*
