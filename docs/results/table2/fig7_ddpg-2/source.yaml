@@ -1,0 +1,7 @@
+overrides:
+- +fig7_algo=ddpg
+- supervision=pid
+- seed=2
+- experiment=fig7
+run: runs/fig7_ddpg/2
+why: the same resolved config and seed as these overrides (checked)

@@ -1,0 +1,3 @@
+- +table2_method=method4
+- experiment=table2
+- seed=3

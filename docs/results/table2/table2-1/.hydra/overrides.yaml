@@ -1,0 +1,3 @@
+- +table2_method=method5
+- seed=1
+- experiment=table2

@@ -1,0 +1,3 @@
+- +table2_method=method1
+- seed=1
+- experiment=table2

@@ -1,0 +1,3 @@
+- +table2_method=method1
+- seed=3
+- experiment=table2
