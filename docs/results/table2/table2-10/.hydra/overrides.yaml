@@ -1,0 +1,3 @@
+- +table2_method=method3
+- seed=0
+- experiment=table2
