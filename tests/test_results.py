@@ -104,8 +104,12 @@ def test_where_filters_and_relabel_is_checked(tiny_sweep, tmp_path):
     ov = yaml.safe_load((tiny_sweep / "0" / ".hydra" / "overrides.yaml").read_text())
     same = [o for o in ov if not o.startswith("seed=")]
     collect([tiny_sweep], tmp_path / "same", where=["supervision=pid"], relabel=same, test_starts=4)
-    src = yaml.safe_load(next((tmp_path / "same").iterdir()).joinpath("source.yaml").read_text())
-    assert src["overrides"] == ov or "supervision=pid" in src["overrides"]
+    for d in (tmp_path / "same").iterdir():
+        src = yaml.safe_load((d / "source.yaml").read_text())
+        run_ov = yaml.safe_load((Path(src["run"]) / ".hydra" / "overrides.yaml").read_text())
+        assert src["overrides"] == run_ov and "supervision=pid" in run_ov
+        new_ov = yaml.safe_load((d / ".hydra" / "overrides.yaml").read_text())
+        assert sorted(new_ov) == sorted(run_ov)  # relabelled to the same overrides, seed kept
     other = [("supervision=none" if o == "supervision=pid" else o) for o in same]
     with pytest.raises(ResultsError, match="supervision.enabled"):
         collect([tiny_sweep], tmp_path / "bad", where=["supervision=pid"], relabel=other)
