@@ -13,7 +13,7 @@ import pytest
 import yaml
 from test_eval import ROOT, make_tiny_sweep
 
-from buv.experiments.results import ResultsError, collect, main
+from buv.experiments.results import ResultsError, collect, finished_runs, main
 from buv.report import ReportConfig, build_report
 from buv.report.stats import difference, logrank_p, permutation_p
 
@@ -113,6 +113,18 @@ def test_where_filters_and_relabel_is_checked(tiny_sweep, tmp_path):
     other = [("supervision=none" if o == "supervision=pid" else o) for o in same]
     with pytest.raises(ResultsError, match="supervision.enabled"):
         collect([tiny_sweep], tmp_path / "bad", where=["supervision=pid"], relabel=other)
+
+
+def test_a_stopped_run_is_not_collected(tiny_sweep, tmp_path, caplog):
+    import shutil
+
+    sweep = tmp_path / "sweep"
+    shutil.copytree(tiny_sweep, sweep)
+    csv = sweep / "1" / "metrics.csv"
+    lines = csv.read_text().splitlines()
+    csv.write_text("\n".join(lines[:2]) + "\n")  # its first row only: a run stopped early
+    assert finished_runs(sweep) == [sweep / "0", sweep / "2", sweep / "3"]
+    assert "stopped at" in caplog.text and "resume it first" in caplog.text
 
 
 def test_bad_input_is_refused_before_work(tmp_path, capsys):

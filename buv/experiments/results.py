@@ -6,9 +6,9 @@ every number of ``docs/results.md`` without training.
     python -m buv.experiments.results runs/fig7_ddpg --out docs/results/table2 \\
         --where supervision=pid --relabel +table2_method=method4 experiment=table2
 
-For every finished run of the given sweep dirs (``checkpoints/best.pt`` or ``last.pt`` beside
-``metrics.csv``) this copies ``metrics.csv`` and ``.hydra/{config,overrides}.yaml`` (no
-checkpoints) into ``<out>/<sweep dir name>-<job>/`` and writes ``test/``: ``buv.eval`` of the run's
+For every finished run of the given sweep dirs (a checkpoint, and a ``metrics.csv`` that reached
+the run's ``total_frames``; a stopped run is skipped with a warning) this copies ``metrics.csv``
+and ``.hydra/{config,overrides}.yaml`` (no checkpoints) into ``<out>/<sweep dir name>-<job>/`` and writes ``test/``: ``buv.eval`` of the run's
 ``best.pt`` and of the PID on the same starts (the paper's four fixed starts and ``test_starts``
 held-out random ones; never the validation set that chose ``best.pt``) -- ``metrics.json``,
 ``episodes.csv`` (one row per episode) and ``summary.md``.
@@ -42,18 +42,35 @@ class ResultsError(ValueError):
     """A bad request (the message names the value and what is allowed)."""
 
 
+def _unfinished(run: Path) -> str | None:
+    """Why ``run`` is not a finished run (None when it is): a checkpoint and a metrics.csv whose
+    last row reached the resolved config's ``total_frames`` (a stopped run has both but fewer
+    frames, and its curve and best.pt are not the configuration's result)."""
+    if not any((run / "checkpoints" / n).is_file() for n in ("best.pt", "last.pt")):
+        return "no checkpoint yet"
+    cfg = run / ".hydra" / "config.yaml"
+    if not cfg.is_file():
+        return "no .hydra/config.yaml"
+    total = int(yaml.safe_load(cfg.read_text())["total_frames"])
+    with open(run / "metrics.csv") as f:
+        rows = [line.split(",", 1)[0] for line in f.read().splitlines()[1:] if line.strip()]
+    frames = max((int(r) for r in rows if r.isdigit()), default=0)
+    return None if frames >= total else f"stopped at {frames} of {total} frames (resume it first)"
+
+
 def finished_runs(sweep_dir: Path) -> list[Path]:
-    """The run dirs of a sweep (or the dir itself) that wrote a checkpoint and a metrics.csv, in
-    job order."""
+    """The finished run dirs of a sweep (or the dir itself), in job order; the others are skipped
+    with a warning saying why."""
     if not sweep_dir.is_dir():
         raise ResultsError(f"sweep dir {str(sweep_dir)!r} does not exist or is not a directory")
     cands = [sweep_dir] if (sweep_dir / "metrics.csv").is_file() else sorted(
         (d for d in sweep_dir.iterdir() if (d / "metrics.csv").is_file()),
         key=lambda d: (not d.name.isdigit(), int(d.name) if d.name.isdigit() else 0, d.name))
-    runs = [d for d in cands if any((d / "checkpoints" / n).is_file() for n in ("best.pt", "last.pt"))]
-    for d in set(cands) - set(runs):
-        log.warning("skipping %s: no checkpoint yet", d)
-    return runs
+    why = {d: _unfinished(d) for d in cands}
+    for d, w in why.items():
+        if w:
+            log.warning("skipping %s: %s", d, w)
+    return [d for d in cands if not why[d]]
 
 
 def _overrides(run: Path) -> list[str]:
