@@ -34,7 +34,7 @@ import yaml
 log = logging.getLogger("buv.results")
 
 COPIED = ("metrics.csv", ".hydra/config.yaml", ".hydra/overrides.yaml")
-IGNORED_KEYS = ("hydra", "logger", "num_threads", "device")
+IGNORED_KEYS = ("hydra", "logger", "num_threads", "device", "resume")  # not what is trained
 CONF = Path(__file__).resolve().parents[2] / "conf"
 
 
