@@ -53,6 +53,7 @@ from buv.experiments.scenarios import (
     resolve_scenarios,
 )
 from buv.seeding import RunSeeds
+from buv.validation import ConfigError, check, choice, integer, number
 
 log = logging.getLogger("buv.eval")
 
@@ -63,7 +64,7 @@ TABLE_COLUMNS = (("cumulative_reward", "cum. reward", "{:.2f}"), ("err_mean_mm",
                  ("lost_episodes", "lost", "{:d}"))
 
 
-class EvalError(ValueError):
+class EvalError(ConfigError):
     """A bad evaluation request (the message says what is wrong and what is allowed)."""
 
 
@@ -104,35 +105,31 @@ class EvalRunConfig:
         raise EvalError(f"gompertz={g!r} is not allowed: gompertz must be false, true or both")
 
     def validate(self) -> None:
-        if self.controller not in CONTROLLERS:
-            raise EvalError(f"controller={self.controller!r} is not allowed: one of {CONTROLLERS}")
-        if self.checkpoint_name not in ("best", "last"):
-            raise EvalError(f"checkpoint_name={self.checkpoint_name!r} is not allowed: best or last")
-        if self.controller in ("checkpoint", "both") and not self.checkpoint:
-            raise EvalError(f"controller={self.controller} needs checkpoint=<run dir or .pt file>")
-        if not (isinstance(self.test_starts, int) and self.test_starts >= 0):
-            raise EvalError(f"test_starts={self.test_starts!r} is not allowed: test_starts must "
-                            "be an integer >= 0 (0: no test set)")
-        if not 0 <= self.hold_min <= 1:
-            raise EvalError(f"hold_min={self.hold_min!r} is not allowed: hold_min must be in [0, 1]")
+        """Each field by ``buv.validation`` (a bad value raises ``ConfigError`` naming its key)."""
+        choice("controller", self.controller, CONTROLLERS)
+        choice("checkpoint_name", self.checkpoint_name, ("best", "last"))
+        check("checkpoint", self.checkpoint,
+              self.controller not in ("checkpoint", "both") or bool(self.checkpoint),
+              f"a run dir or .pt file (controller={self.controller} needs checkpoint)")
+        integer("test_starts", self.test_starts, lo=0)
+        number("hold_min", self.hold_min, 0, 1)
         for key in ("episodes", "max_steps"):
-            v = getattr(self, key)
-            if v is not None and not (isinstance(v, int) and v >= 1):
-                raise EvalError(f"{key}={v!r} is not allowed: {key} must be an integer >= 1 or null")
+            if getattr(self, key) is not None:
+                integer(key, getattr(self, key), lo=1)
         self.gompertz_modes()
-        self.pid.validate()
+        self.pid.validate("pid")
 
 
-def _clean(v):
+def json_safe(v):
     """JSON-safe: NaN/inf -> None, tensors/paths -> plain values."""
     if isinstance(v, float):
         return v if math.isfinite(v) else None
     if isinstance(v, dict):
-        return {str(k): _clean(x) for k, x in v.items()}
+        return {str(k): json_safe(x) for k, x in v.items()}
     if isinstance(v, (list, tuple)):
-        return [_clean(x) for x in v]
+        return [json_safe(x) for x in v]
     if isinstance(v, torch.Tensor):
-        return _clean(v.tolist())
+        return json_safe(v.tolist())
     if isinstance(v, Path):
         return str(v)
     return v
@@ -298,9 +295,9 @@ def evaluate(cfg: EvalRunConfig, out_dir: str | Path) -> dict:
                 for label, r in res.items():
                     log.info("%s, %s, %s: %s", cond, label, set_name, evaluation.summary_line(r))
     summary = {
-        "config": _clean(_config_dict(cfg)),
-        "controllers": {c.label: _clean({"kind": c.kind, **c.info}) for c in controllers},
-        "conditions": _clean(conditions),
+        "config": json_safe(_config_dict(cfg)),
+        "controllers": {c.label: json_safe({"kind": c.kind, **c.info}) for c in controllers},
+        "conditions": json_safe(conditions),
         "plots": plots,
         "videos": videos,
         "wall_time_s": round(time.perf_counter() - t0, 3),
@@ -369,7 +366,7 @@ def _hydra_main():
         torch.set_num_threads(int(cfg.get("num_threads", 1)))
         try:
             evaluate(load_eval_config(cfg), HydraConfig.get().runtime.output_dir)
-        except (EvalError, ScenarioError, CheckpointLoadError) as err:
+        except (ConfigError, ScenarioError, CheckpointLoadError) as err:
             log.error("eval error: %s", err)
             raise SystemExit(f"eval error: {err}") from None
 

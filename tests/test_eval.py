@@ -29,6 +29,7 @@ from buv.experiments import (
     resolve_scenarios,
 )
 from buv.seeding import RunSeeds
+from buv.validation import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -314,16 +315,21 @@ def test_all_plot_kinds_for_every_scenario(tmp_path):
 
 
 def test_config_errors(tmp_path):
-    with pytest.raises(EvalError, match="needs checkpoint"):
+    # each field through buv.validation: the message names the key and what is allowed
+    with pytest.raises(ConfigError, match="controller=checkpoint needs checkpoint"):
         EvalRunConfig(controller="checkpoint").validate()
-    with pytest.raises(EvalError, match="controller='x'"):
+    with pytest.raises(ConfigError, match="controller='x' is not allowed: controller must be one of"):
         EvalRunConfig(controller="x").validate()
     with pytest.raises(EvalError, match="gompertz"):
         EvalRunConfig(gompertz="sometimes").validate()
-    with pytest.raises(EvalError, match="test_starts=-1"):
+    with pytest.raises(ConfigError, match="test_starts=-1 is not allowed: test_starts must be an integer >= 0"):
         EvalRunConfig(test_starts=-1).validate()
-    with pytest.raises(EvalError, match="hold_min=2"):
+    with pytest.raises(ConfigError, match=r"hold_min=2 is not allowed: hold_min must be a finite number in \[0, 1\]"):
         EvalRunConfig(hold_min=2).validate()
+    with pytest.raises(ConfigError, match="max_steps=0 is not allowed"):
+        EvalRunConfig(max_steps=0).validate()
+    with pytest.raises(ConfigError, match="pid.p_r=-1"):
+        EvalRunConfig(pid=PIDConfig(p_r=-1)).validate()
     with pytest.raises(EvalError):
         load_eval_config({"no_such_key": 1})
     with pytest.raises(ScenarioError, match="known scenarios: static, line"):
@@ -363,6 +369,11 @@ def test_cli_default_run_and_error(tmp_path):
                           text=True, timeout=300)
     assert proc.returncode != 0
     assert "unknown scenario 'nope'" in proc.stderr and "random_walk" in proc.stderr
+    proc = subprocess.run([sys.executable, "-m", "buv.eval", f"hydra.run.dir={tmp_path / 'bad2'}",
+                           "pid.p_r=-1"], cwd=ROOT, env=_env(), capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode != 0 and "Traceback" not in proc.stderr
+    assert "eval error: pid.p_r=-1.0 is not allowed: pid.p_r must be" in proc.stderr
 
 
 # --- checkpoints from the real train command --------------------------------------------------------

@@ -16,19 +16,23 @@ steps of the reached episodes). Outputs and statistics: ``buv.experiments.studie
 
 from __future__ import annotations
 
-import argparse
-import logging
 import sys
 
 import torch
 
 from buv.control import PIDConfig
 from buv.experiments.controllers import pid_controller
-from buv.experiments.studies import Condition, StudyError, Unit, load_policies, run_study
+from buv.experiments.studies import (
+    Condition,
+    StudyError,
+    Unit,
+    load_policies,
+    run_study,
+    study_main,
+    study_parser,
+)
 
 __all__ = ["grid", "main"]
-
-log = logging.getLogger("buv.experiments.gompertz")
 
 
 def grid(episodes: int = 8, random_starts: int = 64) -> list[Condition]:
@@ -44,34 +48,24 @@ def grid(episodes: int = 8, random_starts: int = 64) -> list[Condition]:
 
 def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)
-    p = argparse.ArgumentParser(prog="python -m buv.experiments.gompertz", description=__doc__.split("\n\n")[0])
-    p.add_argument("--checkpoints", nargs="+", required=True,
-                   help="trained policies, one per seed: run dirs, .pt files or a sweep dir")
-    p.add_argument("--checkpoint-name", default="best", choices=("best", "last"),
-                   help="which checkpoint of a run dir (best: best.pt, else last.pt)")
-    p.add_argument("--out", required=True, help="output dir (episodes.csv, study.json, table.md)")
+    p = study_parser("gompertz", __doc__)
     p.add_argument("--episodes", type=int, default=8, help="repeats per start of the line target (8)")
     p.add_argument("--random-starts", type=int, default=64,
                    help="random starts of static-random (64; 0: leave that condition out)")
-    p.add_argument("--seed", type=int, default=0, help="eval seed: env seed and bootstrap (0)")
-    p.add_argument("--resamples", type=int, default=2000, help="bootstrap resamples (2000)")
     a = p.parse_args(argv)
-    logging.basicConfig(level=logging.INFO, format="%(message)s")
-    try:
+
+    def body() -> str:
         if a.episodes < 1 or a.resamples < 1 or a.random_starts < 0:
             raise StudyError("--episodes and --resamples must be >= 1, --random-starts >= 0")
         units = load_policies(a.checkpoints, a.checkpoint_name)
         pid = Unit(pid_controller(PIDConfig(), "pid", units[0].controller.base_env), "pid")
-        table = run_study(
+        return run_study(
             "gompertz", grid(a.episodes, a.random_starts), [*units, pid], a.out, a.seed,
             {"kind": "treatment", "factor": "gompertz", "keys": ["condition", "gompertz"],
              "smoothness": True, "resamples": a.resamples, "bootstrap_seed": a.seed},
             config=dict(vars(a)))
-    except (StudyError, ValueError) as err:
-        print(f"gompertz error: {err}", file=sys.stderr)
-        return 2
-    log.info("%s", table)
-    return 0
+
+    return study_main("gompertz", body)
 
 
 if __name__ == "__main__":

@@ -33,12 +33,14 @@ episodes, the same episode indices for both sides so pairs stay paired; percenti
 
 from __future__ import annotations
 
+import argparse
 import json
 import logging
 import math
 import subprocess
+import sys
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -48,7 +50,7 @@ import pandas as pd
 import torch
 
 from buv import evaluation
-from buv.eval import _clean, episode_rows, write_csv
+from buv.eval import episode_rows, json_safe, write_csv
 from buv.experiments.controllers import (
     CheckpointLoadError,
     Controller,
@@ -137,6 +139,34 @@ def load_policies(checkpoints: str | Sequence[str], name: str = "best") -> list[
     return units
 
 
+def study_parser(name: str, doc: str) -> argparse.ArgumentParser:
+    """The options every study takes (the policies, the output dir, the seed, the bootstrap);
+    the study adds its own."""
+    p = argparse.ArgumentParser(prog=f"python -m buv.experiments.{name}", description=doc.split("\n\n")[0])
+    p.add_argument("--checkpoints", nargs="+", required=True,
+                   help="trained policies, one per seed: run dirs, .pt files or a sweep dir")
+    p.add_argument("--checkpoint-name", default="best", choices=("best", "last"),
+                   help="which checkpoint of a run dir (best: best.pt, else last.pt)")
+    p.add_argument("--out", required=True, help="output dir (episodes.csv, study.json, table.md)")
+    p.add_argument("--seed", type=int, default=0, help="eval seed: env seed and bootstrap (0)")
+    p.add_argument("--resamples", type=int, default=2000, help="bootstrap resamples (2000)")
+    return p
+
+
+def study_main(name: str, body: Callable[[], str]) -> int:
+    """The command line of a study (``python -m buv.experiments.<name>``): run ``body`` (it
+    checks its arguments, runs the study and returns its table); a bad request prints
+    ``<name> error: ...`` and exits 2."""
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    try:
+        table = body()
+    except (StudyError, ValueError) as err:
+        print(f"{name} error: {err}", file=sys.stderr)
+        return 2
+    log.info("%s", table)
+    return 0
+
+
 def _git_commit() -> str | None:
     root = Path(__file__).resolve().parents[2]
     try:
@@ -192,7 +222,7 @@ def run_study(kind: str, conditions: Sequence[Condition], units: Sequence[Unit],
         "torch": torch.__version__,
         "wall_time_s": round(time.perf_counter() - t0, 1),
     }
-    (out / STUDY_FILE).write_text(json.dumps(_clean(study), indent=2, allow_nan=False) + "\n")
+    (out / STUDY_FILE).write_text(json.dumps(json_safe(study), indent=2, allow_nan=False) + "\n")
     table = report_study(out)
     (out / TABLE_FILE).write_text(table)
     return table

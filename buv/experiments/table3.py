@@ -23,19 +23,24 @@ Outputs and statistics: ``buv.experiments.studies``.
 
 from __future__ import annotations
 
-import argparse
-import logging
 import sys
 
 import torch
 
 from buv.control import PIDConfig
 from buv.experiments.controllers import pid_controller
-from buv.experiments.studies import Condition, StudyError, Unit, load_policies, run_study
+from buv.experiments.studies import (
+    Condition,
+    StudyError,
+    Unit,
+    load_policies,
+    run_study,
+    study_main,
+    study_parser,
+)
 
 __all__ = ["PROTOTYPE_GAINS", "SCHEDULES", "grid", "main", "pids"]
 
-log = logging.getLogger("buv.experiments.table3")
 
 # name -> (probability per control step that an event starts, its duration [control steps])
 SCHEDULES = {"p0.05x4": (0.05, 4), "p0.25x4": (0.25, 4), "every": (1.0, 1)}
@@ -78,16 +83,10 @@ def pids(d_filter: float = D_FILTER, base_env=None) -> list[Unit]:
 
 def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)
-    p = argparse.ArgumentParser(prog="python -m buv.experiments.table3", description=__doc__.split("\n\n")[0])
-    p.add_argument("--checkpoints", nargs="+", required=True,
-                   help="trained policies, one per seed: run dirs, .pt files or a sweep dir")
-    p.add_argument("--checkpoint-name", default="best", choices=("best", "last"),
-                   help="which checkpoint of a run dir (best: best.pt, else last.pt)")
-    p.add_argument("--out", required=True, help="output dir (episodes.csv, study.json, table.md)")
+    p = study_parser("table3", __doc__)
     p.add_argument("--episodes", type=int, default=16,
                    help="repeats per start (2 starts) (16: a batch of 32 costs what one of 16 does)")
     p.add_argument("--max-steps", type=int, default=600, help="episode length [control steps] (600)")
-    p.add_argument("--seed", type=int, default=0, help="eval seed: env seed and bootstrap (0)")
     p.add_argument("--schedules", nargs="+", default=list(SCHEDULES), choices=list(SCHEDULES),
                    help="event schedules (all)")
     p.add_argument("--state-std", nargs="*", type=float, default=list(STATE_STDS_MM),
@@ -96,26 +95,23 @@ def main(argv: list[str] | None = None) -> int:
                    help="control-disturbance stds [fin-frequency units] (0.25 0.5)")
     p.add_argument("--d-filter", type=float, default=D_FILTER,
                    help=f"tau [s] of the filtered-derivative PID ({D_FILTER})")
-    p.add_argument("--resamples", type=int, default=2000, help="bootstrap resamples (2000)")
     a = p.parse_args(argv)
-    logging.basicConfig(level=logging.INFO, format="%(message)s")
-    try:
+
+    def body() -> str:
         for key in ("episodes", "max_steps", "resamples"):
             if getattr(a, key) < 1:
                 raise StudyError(f"--{key.replace('_', '-')}={getattr(a, key)}: must be >= 1")
         PIDConfig(d_filter=a.d_filter).validate()
         units = load_policies(a.checkpoints, a.checkpoint_name)
         conditions = grid(a.schedules, a.state_std, a.control_std, a.episodes, a.max_steps)
-        table = run_study(
+        return run_study(
             "table3", conditions, units + pids(a.d_filter, units[0].controller.base_env), a.out,
             a.seed, {"kind": "policy_vs_baselines", "baselines": list(BASELINES),
-                     "reference": REFERENCE, "keys": ["condition"], "resamples": a.resamples, "bootstrap_seed": a.seed},
-            config={k: v for k, v in vars(a).items()})
-    except (StudyError, ValueError) as err:
-        print(f"table3 error: {err}", file=sys.stderr)
-        return 2
-    log.info("%s", table)
-    return 0
+                     "reference": REFERENCE, "keys": ["condition"], "resamples": a.resamples,
+                     "bootstrap_seed": a.seed},
+            config=dict(vars(a)))
+
+    return study_main("table3", body)
 
 
 if __name__ == "__main__":
