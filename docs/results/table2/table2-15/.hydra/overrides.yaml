@@ -1,0 +1,4 @@
+- +table2_method=method2
+- seed=0
+- experiment=table2
+- resume=runs/table2/15
