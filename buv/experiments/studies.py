@@ -61,7 +61,7 @@ from buv.experiments.scenarios import get_scenario
 from buv.seeding import RunSeeds
 
 __all__ = ["Condition", "StudyError", "Unit", "load_policies", "paired_bootstrap", "report_study",
-           "run_study"]
+           "run_study", "study_main", "study_parser"]
 
 log = logging.getLogger("buv.experiments.studies")
 
