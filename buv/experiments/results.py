@@ -8,10 +8,11 @@ every number of ``docs/results.md`` without training.
 
 For every finished run of the given sweep dirs (a checkpoint, and a ``metrics.csv`` that reached
 the run's ``total_frames``; a stopped run is skipped with a warning) this copies ``metrics.csv``
-and ``.hydra/{config,overrides}.yaml`` (no checkpoints) into ``<out>/<sweep dir name>-<job>/`` and writes ``test/``: ``buv.eval`` of the run's
-``best.pt`` and of the PID on the same starts (the paper's four fixed starts and ``test_starts``
-held-out random ones; never the validation set that chose ``best.pt``) -- ``metrics.json``,
-``episodes.csv`` (one row per episode) and ``summary.md``.
+and ``.hydra/{config,overrides}.yaml`` (no checkpoints) into ``<out>/<sweep dir name>-<job>/``
+and writes ``test/``: ``buv.eval`` of the run's ``best.pt`` and of the PID on the same starts
+(the paper's four fixed starts and ``test_starts`` held-out random ones; never the validation
+set that chose ``best.pt``) -- ``metrics.json``, ``episodes.csv`` (one row per episode) and
+``summary.md``.
 
 ``--where key=value`` keeps the runs whose Hydra overrides contain ``key=value``. ``--relabel``
 files the kept runs under other overrides (``seed=`` kept): a run of one experiment that *is* an
@@ -44,7 +45,7 @@ class ResultsError(ValueError):
 
 def _unfinished(run: Path) -> str | None:
     """Why ``run`` is not a finished run (None when it is): a checkpoint and a metrics.csv whose
-    last row reached the resolved config's ``total_frames`` (a stopped run has both but fewer
+    frames reached the resolved config's ``total_frames`` (a stopped run has both but fewer
     frames, and its curve and best.pt are not the configuration's result)."""
     if not any((run / "checkpoints" / n).is_file() for n in ("best.pt", "last.pt")):
         return "no checkpoint yet"
