@@ -55,8 +55,11 @@ def test_bench_solve_runs_and_censors_the_unsolved(capsys):
                  "--set", "collector.init_frames=256"]) == 0
     rows = _table(capsys.readouterr().out)[2:]
     assert [r[0] for r in rows] == ["buv (make train default: DDPG + PID + PER)"]  # no SB3 rows
-    # 300 frames solve nothing: shown censored, never as a number of frames
-    assert rows[0][1:] == ["0/1", ">300 frames", "-"]
+    # 300 frames solve nothing: shown censored, never as a number of frames; the seconds it ran
+    # are a lower bound, and there is no baseline median to compare with
+    assert rows[0][1:3] == ["0/1", ">300 frames"]
+    assert rows[0][3].startswith(">") and float(rows[0][3][1:]) > 0
+    assert rows[0][4] == "n/a"
 
 
 @pytest.mark.parametrize("defaults", [True, False])
@@ -64,19 +67,33 @@ def test_sb3_solve_run_evaluates_with_buvs_evaluation(defaults):
     pytest.importorskip("stable_baselines3")
     from buv.bench.solve import sb3_time_to_solve
 
-    assert sb3_time_to_solve("td3", 0, 260, defaults, ["eval.interval_frames=130"]) is None
+    outcome = sb3_time_to_solve("td3", 0, 260, defaults, ["eval.interval_frames=130"])
+    assert not outcome.solved and outcome.frames == 260 and outcome.seconds > 0
 
 
 def test_solve_summary_reports_medians_only_when_most_seeds_solved():
-    from buv.bench.solve import summarize
+    from buv.bench.solve import Outcome, summarize
 
-    all_solved = summarize([(1000.0, 10.0), (3000.0, 30.0), (2000.0, 20.0)], 5000)
-    assert all_solved == {"solved": "3/3", "frames": "2,000 [1,000, 3,000]",
-                          "seconds": "20 [10, 30]"}
-    one_censored = summarize([(1000.0, 10.0), None, (2000.0, 20.0)], 5000)
+    def ok(frames, seconds):
+        return Outcome(frames, seconds, True)
+
+    def censored(seconds):
+        return Outcome(5000.0, seconds, False)
+
+    all_solved = [ok(1000.0, 10.0), ok(3000.0, 30.0), ok(2000.0, 20.0)]
+    assert summarize(all_solved, 5000, all_solved) == {
+        "solved": "3/3", "frames": "2,000 [1,000, 3,000]", "seconds": "20 [10, 30]", "x buv": "1.0"}
+    one_censored = summarize([ok(1000.0, 10.0), censored(70.0), ok(2000.0, 20.0)], 5000)
     assert one_censored["solved"] == "2/3"
     assert one_censored["frames"] == "2,000 [1,000, >5,000]"
-    assert summarize([(1000.0, 10.0), None, None], 5000)["frames"] == ">5,000 frames"
+    assert one_censored["seconds"] == "20 [10, >70]"
+    assert "x buv" not in one_censored  # no baseline given
+    # most seeds censored: no median, only what they ran for; against a baseline a lower bound
+    mostly = summarize([ok(1000.0, 10.0), censored(80.0), censored(60.0)], 5000, all_solved)
+    assert mostly["frames"] == ">5,000 frames" and mostly["seconds"] == ">60"
+    assert mostly["x buv"] == ">3.0"  # 60 s at least, against the baseline's median 20 s
+    half = summarize([ok(1000.0, 40.0), ok(3000.0, 80.0), censored(90.0)], 5000, all_solved)
+    assert half["seconds"] == "80 [40, >90]" and half["x buv"] == "4.0"
 
 
 def test_ddpg_floor_computes_the_learners_td_error():

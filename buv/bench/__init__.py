@@ -50,6 +50,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     p.add_argument("--frames", type=int, default=180_000,
                    help="[frames] budget per run (make train's total_frames); unsolved = censored")
+    p.add_argument("--sb3-frames", type=int, default=None,
+                   help="[frames] budget per SB3 run (default --frames): SB3 collects one frame "
+                        "per update, so its frames cost several times buv's seconds")
     p.add_argument("--eval-every", type=int, default=None,
                    help="[frames] evaluation interval for every method (default: eval.interval_frames)")
     p.add_argument("--sb3-algos", nargs="*", default=None, choices=list(ALGORITHMS),
@@ -91,14 +94,16 @@ def main(argv: list[str] | None = None) -> int:
     else:
         from buv.bench.solve import bench_solve, format_solve_rows
 
-        _positive(parser, "--frames/--eval-every", [args.frames, args.eval_every])
+        _positive(parser, "--frames/--sb3-frames/--eval-every",
+                  [args.frames, args.sb3_frames, args.eval_every])
         sb3_algos = args.sb3_algos
         if sb3_algos is None:
             from buv.bench.sb3 import sb3_class
 
             sb3_algos = [a for a in ALGORITHMS if sb3_class(a) is not None]
         print(format_solve_rows(bench_solve(args.seeds, args.frames, sb3_algos,
-                                            eval_every=args.eval_every, overrides=args.set)))
+                                            eval_every=args.eval_every, overrides=args.set,
+                                            sb3_frames=args.sb3_frames)))
     return 0
 
 
