@@ -30,6 +30,7 @@ import shutil
 import sys
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 log = logging.getLogger("buv.results")
@@ -52,10 +53,11 @@ def _unfinished(run: Path) -> str | None:
     cfg = run / ".hydra" / "config.yaml"
     if not cfg.is_file():
         return "no .hydra/config.yaml"
+    from buv.report.runs import read_metrics
+
     total = int(yaml.safe_load(cfg.read_text())["total_frames"])
-    with open(run / "metrics.csv") as f:
-        rows = [line.split(",", 1)[0] for line in f.read().splitlines()[1:] if line.strip()]
-    frames = max((int(r) for r in rows if r.isdigit()), default=0)
+    frames = read_metrics(run / "metrics.csv").get("frames", np.zeros(0))
+    frames = int(np.nanmax(frames)) if np.isfinite(frames).any() else 0
     return None if frames >= total else f"stopped at {frames} of {total} frames (resume it first)"
 
 

@@ -23,7 +23,7 @@ log = logging.getLogger("buv.report")
 IGNORED_OVERRIDE_PREFIXES = ("seed=", "hydra.", "hydra/", "resume=", "logger", "+logger")
 IGNORED_CONFIG_PREFIXES = ("seed", "hydra", "resume", "logger", "num_threads", "device")
 
-__all__ = ["ReportError", "Run", "find_runs", "groups_of"]
+__all__ = ["ReportError", "Run", "find_runs", "groups_of", "read_metrics"]
 
 
 class ReportError(ValueError):
@@ -104,7 +104,9 @@ class Run:
         return {k: float(v[rows[0]]) for k, v in self.columns.items() if k.startswith("pid/")}
 
 
-def _read_metrics(path: Path) -> dict[str, np.ndarray]:
+def read_metrics(path: Path) -> dict[str, np.ndarray]:
+    """A ``metrics.csv`` (``buv.training.logging``) as one float array per column; an empty or
+    non-numeric cell is NaN (each row carries only the keys logged at its frame)."""
     with path.open(newline="") as f:
         reader = csv.reader(f)
         header = next(reader, None)
@@ -148,7 +150,7 @@ def find_runs(sweep_dir: str | Path) -> list[Run]:
         ov_file = d / ".hydra" / "overrides.yaml"
         overrides = yaml.safe_load(ov_file.read_text()) if ov_file.is_file() else None
         runs.append(Run(d, _dotted(cfg), [str(o) for o in overrides or []]
-                        if overrides is not None else None, _read_metrics(d / "metrics.csv")))
+                        if overrides is not None else None, read_metrics(d / "metrics.csv")))
     if not runs:
         raise ReportError(
             f"no runs found under {root}: expected run dirs holding metrics.csv and "
