@@ -81,18 +81,18 @@ def test_solve_summary_reports_medians_only_when_most_seeds_solved():
         return Outcome(5000.0, seconds, False)
 
     all_solved = [ok(1000.0, 10.0), ok(3000.0, 30.0), ok(2000.0, 20.0)]
-    assert summarize(all_solved, 5000, all_solved) == {
+    assert summarize(all_solved, all_solved) == {
         "solved": "3/3", "frames": "2,000 [1,000, 3,000]", "seconds": "20 [10, 30]", "x buv": "1.0"}
-    one_censored = summarize([ok(1000.0, 10.0), censored(70.0), ok(2000.0, 20.0)], 5000)
+    one_censored = summarize([ok(1000.0, 10.0), censored(70.0), ok(2000.0, 20.0)])
     assert one_censored["solved"] == "2/3"
     assert one_censored["frames"] == "2,000 [1,000, >5,000]"
     assert one_censored["seconds"] == "20 [10, >70]"
     assert "x buv" not in one_censored  # no baseline given
     # most seeds censored: no median, only what they ran for; against a baseline a lower bound
-    mostly = summarize([ok(1000.0, 10.0), censored(80.0), censored(60.0)], 5000, all_solved)
+    mostly = summarize([ok(1000.0, 10.0), censored(80.0), censored(60.0)], all_solved)
     assert mostly["frames"] == ">5,000 frames" and mostly["seconds"] == ">60"
     assert mostly["x buv"] == ">3.0"  # 60 s at least, against the baseline's median 20 s
-    half = summarize([ok(1000.0, 40.0), ok(3000.0, 80.0), censored(90.0)], 5000, all_solved)
+    half = summarize([ok(1000.0, 40.0), ok(3000.0, 80.0), censored(90.0)], all_solved)
     assert half["seconds"] == "80 [40, >90]" and half["x buv"] == "4.0"
 
 

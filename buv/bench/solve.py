@@ -17,16 +17,17 @@ one frame per update, so its frames cost several times ``buv``'s seconds.
 
 from __future__ import annotations
 
-import csv
 import statistics
 import tempfile
 import time
 from pathlib import Path
 from typing import NamedTuple
 
+import numpy as np
 import torch
 
 from buv.bench.train import train_config
+from buv.report.runs import read_metrics
 
 SOLVE_OVERRIDES = ["logger=none", "logger.progress_bar=false", "checkpoint.enabled=false"]
 
@@ -49,16 +50,17 @@ def buv_time_to_solve(seed: int, frames: int, overrides: list[str] = ()) -> Outc
                                 f"total_frames={frames}",
                                 f"logger.interval_frames={base.eval.interval_frames}"])
     with tempfile.TemporaryDirectory(prefix="buv-solve-") as run_dir:
-        t0 = time.perf_counter()
         train(cfg, run_dir)
-        elapsed = time.perf_counter() - t0
-        with (Path(run_dir) / "metrics.csv").open(newline="") as f:
-            rows = list(csv.DictReader(f))
-    wall = {r["frames"]: float(r["perf/wall_time"]) for r in rows if r.get("perf/wall_time")}
-    for r in rows:
-        if r.get("eval/success_rate") and float(r["eval/success_rate"]) >= 1.0:
-            return Outcome(float(r["frames"]), wall.get(r["frames"], float("nan")), True)
-    return Outcome(float(frames), elapsed, False)
+        m = read_metrics(Path(run_dir) / "metrics.csv")
+    at, nan = m["frames"], np.full_like(m["frames"], np.nan)
+    wall, success = m.get("perf/wall_time", nan), m.get("eval/success_rate", nan)
+    logged = ~np.isnan(wall)  # the loop's clock, on the logger's rows
+    hits = np.flatnonzero(success >= 1.0)
+    if hits.size:
+        solved_at = at[hits[0]]
+        w = wall[logged & (at == solved_at)]
+        return Outcome(float(solved_at), float(w[0]) if w.size else float("nan"), True)
+    return Outcome(float(frames), float(wall[logged].max()) if logged.any() else float("nan"), False)
 
 
 class _SB3Policy:
@@ -104,36 +106,36 @@ def sb3_time_to_solve(algo: str, seed: int, frames: int, defaults: bool,
     return found[0] if found else Outcome(float(frames), time.perf_counter() - t0, False)
 
 
-def median_seconds(results: list[Outcome]) -> tuple[float, bool]:
-    """The median seconds to solve, censored seeds counted as never; (value, is_lower_bound):
-    when the median falls on a censored seed, the least time a censored seed ran for."""
-    solved = sorted(r.seconds for r in results if r.solved)
-    censored = [r.seconds for r in results if not r.solved]
+def censored_median(results: list[Outcome], field: str) -> tuple[float, bool]:
+    """The median of ``field`` (``frames`` or ``seconds``) over seeds, a censored seed counted as
+    never solving; (value, is_lower_bound): when most seeds are censored, the least value a
+    censored seed ran to (its budget in frames, the seconds it ran)."""
+    solved = [getattr(r, field) for r in results if r.solved]
+    censored = [getattr(r, field) for r in results if not r.solved]
     if len(solved) * 2 > len(results):
         return statistics.median(solved + [float("inf")] * len(censored)), False
     return min(censored), True
 
 
-def summarize(results: list[Outcome], budget: int, baseline: list[Outcome] | None = None) -> dict[str, str]:
-    """Median and range over seeds; censored seeds as ``>budget`` frames and ``>`` the seconds
-    they ran (median only if most solved). ``x buv``: the median seconds over ``baseline``'s
-    (a lower bound ``>`` when this method's median is censored)."""
-    solved = [r for r in results if r.solved]
-    n, k = len(results), len(solved)
-    least_censored = min((r.seconds for r in results if not r.solved), default=None)
+def summarize(results: list[Outcome], baseline: list[Outcome] | None = None) -> dict[str, str]:
+    """Median and range over seeds; censored seeds as ``>`` what they ran to (their frame budget,
+    their seconds), never as a value (median only if most solved). ``x buv``: the median seconds
+    over ``baseline``'s (a lower bound ``>`` when this method's median is censored)."""
+    def col(field: str, fmt: str, unit: str = "") -> str:
+        median, lower_bound = censored_median(results, field)
+        if lower_bound:
+            return f">{fmt.format(median)}{unit}"
+        vals = sorted(getattr(r, field) for r in results if r.solved)
+        censored = [getattr(r, field) for r in results if not r.solved]
+        hi = f">{fmt.format(min(censored))}" if censored else fmt.format(vals[-1])
+        return f"{fmt.format(median)} [{fmt.format(vals[0])}, {hi}]"
 
-    def col(i: int, fmt: str) -> str:
-        if k * 2 <= n:
-            return f">{budget:,} frames" if i == 0 else f">{least_censored:.0f}"
-        vals = sorted(r[i] for r in solved)
-        padded = vals + [float("inf")] * (n - k)
-        hi = fmt.format(vals[-1]) if k == n else f">{budget:,}" if i == 0 else f">{least_censored:.0f}"
-        return f"{fmt.format(statistics.median(padded))} [{fmt.format(vals[0])}, {hi}]"
-
-    row = {"solved": f"{k}/{n}", "frames": col(0, "{:,.0f}"), "seconds": col(1, "{:.0f}")}
+    k = sum(r.solved for r in results)
+    row = {"solved": f"{k}/{len(results)}", "frames": col("frames", "{:,.0f}", " frames"),
+           "seconds": col("seconds", "{:.0f}")}
     if baseline is not None:
-        base, base_censored = median_seconds(baseline)
-        mine, mine_censored = median_seconds(results)
+        base, base_censored = censored_median(baseline, "seconds")
+        mine, mine_censored = censored_median(results, "seconds")
         row["x buv"] = ("n/a" if base_censored
                         else f"{'>' if mine_censored else ''}{mine / base:.1f}")
     return row
@@ -151,12 +153,12 @@ def bench_solve(seeds: list[int], frames: int, sb3_algos: list[str] = (),
     default = train_config(None, SOLVE_OVERRIDES).algo.name
     base = [buv_time_to_solve(s, frames, extra) for s in seeds]
     rows = [{"method": f"buv (make train default: {default.upper()} + PID + PER)",
-             **summarize(base, frames, base)}]
+             **summarize(base, base)}]
     for algo in sb3_algos:
         for defaults, label in ((True, "SB3 defaults"), (False, "buv's nets/batch/gamma/lr")):
             res = [sb3_time_to_solve(algo, s, sb3_frames, defaults, extra) for s in seeds]
             rows.append({"method": f"SB3 {algo.upper()} ({label})",
-                         **summarize(res, sb3_frames, base)})
+                         **summarize(res, base)})
     return rows
 
 
@@ -169,5 +171,5 @@ def format_solve_rows(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["Outcome", "bench_solve", "buv_time_to_solve", "format_solve_rows", "median_seconds",
+__all__ = ["Outcome", "bench_solve", "buv_time_to_solve", "censored_median", "format_solve_rows",
            "sb3_time_to_solve", "summarize"]
