@@ -6,6 +6,12 @@ buffer (Schaul et al.): P(i) ~ (e_i + eps)^alpha, importance weights (N P(i))^-b
 ``priority_weight`` (which TorchRL's losses apply automatically). New transitions enter with the
 current maximum priority; after each update the loop calls ``rb.update_tensordict_priority(batch)``
 on the batch whose ``td_error`` the ``Learner`` wrote.
+
+``n_steps > 1`` stores n-step transitions instead of eq. 14's one-step ones (Sutton 1988; not the
+paper's): ``NStepReturns`` turns each collector batch into ``(s_t, a_t, sum_k gamma^k r_{t+k},
+s_{t+m})`` with ``m <= n`` steps (fewer where the episode or the batch ends first) and ``m`` in
+``("next", "steps_to_next_obs")``, which the losses' TD(0) estimator turns into the bootstrap
+discount ``gamma^m`` (``buv.algorithms.base.STEPS_KEY``).
 """
 
 from __future__ import annotations
@@ -13,16 +19,22 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import torch
+from tensordict import TensorDictBase
 from torchrl.data import (
     LazyTensorStorage,
     TensorDictPrioritizedReplayBuffer,
     TensorDictReplayBuffer,
 )
+from torchrl.data.postprocs import MultiStep
 
 from buv.validation import choice, integer, join, number, positive
 
 REPLAY_KINDS = ("prioritized", "uniform")
 PRIORITY_KEY = "td_error"  # eq. 16's e_t, written by buv.algorithms.Learner.update
+# m of an n-step transition, where the losses' TD(0) estimator reads it (the same key as
+# buv.algorithms.base.STEPS_KEY: two layers that import nothing of each other; tests/test_nstep.py)
+STEPS_KEY = ("next", "steps_to_next_obs")
+DONE_KEYS = ("done", "terminated", "truncated")
 
 
 @dataclass
@@ -34,6 +46,7 @@ class ReplayConfig:
     alpha: float = 0.6  # PER exponent: P(i) ~ (e_i + eps)^alpha; 0 = uniform (Schaul et al.)
     beta: float = 0.4  # PER importance-sampling exponent: w_i ~ (N P(i))^-beta; 1 = unbiased
     eps: float = 1e-6  # PER: added to e_i so that no transition has zero probability
+    n_steps: int = 1  # n of n-step returns stored in D (1 = eq. 14's one-step TD target; ours, not the paper's)
 
     def validate(self, prefix: str = "replay") -> None:
         choice(join(prefix, "kind"), self.kind, REPLAY_KINDS)
@@ -41,6 +54,35 @@ class ReplayConfig:
         number(join(prefix, "alpha"), self.alpha, lo=0)
         number(join(prefix, "beta"), self.beta, 0, 1)
         positive(join(prefix, "eps"), self.eps)
+        integer(join(prefix, "n_steps"), self.n_steps, 1)
+
+
+class NStepReturns(MultiStep):
+    """TorchRL's ``MultiStep`` over a collector batch ``[num_envs, T]`` (time last), with the done
+    flags moved with the observation.
+
+    ``MultiStep`` (torchrl 0.15) sums the rewards up to ``n`` steps ahead, stopping at the end of
+    an episode, and moves every ``("next", ...)`` entry to the window's last step -- except the
+    done keys, which stay those of step ``t``: a window ending on a terminal step (the target
+    lost) would then bootstrap from the terminal state. Here ``done`` / ``terminated`` /
+    ``truncated`` are those of the window's last step as well, so a terminated window has no
+    bootstrap and a truncated one (the time limit, the batch's end) bootstraps from its last
+    observation with ``gamma^m``. The summed reward replaces ``("next", "reward")``; the one-step
+    reward is kept as ``("next", "original_reward")``; ``m`` goes to ``STEPS_KEY`` ([..., 1])."""
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        out = super().forward(tensordict)
+        steps = out.pop("steps_to_next_obs").reshape(out.batch_size)
+        out.set(STEPS_KEY, steps.unsqueeze(-1))
+        last = torch.arange(out.shape[-1], device=steps.device).expand_as(steps) + steps - 1
+        keys = [k for k in DONE_KEYS if k in tensordict["next"].keys()]
+        out["next"].update(tensordict["next"].select(*keys).gather(-1, last))
+        return out
+
+
+def make_n_step(n_steps: int, gamma: float) -> NStepReturns | None:
+    """The batch transform of ``replay.n_steps`` (None for one-step transitions)."""
+    return NStepReturns(gamma=gamma, n_steps=n_steps) if n_steps > 1 else None
 
 
 def make_replay_buffer(cfg: ReplayConfig | None = None, batch_size: int = 128,
@@ -60,4 +102,5 @@ def make_replay_buffer(cfg: ReplayConfig | None = None, batch_size: int = 128,
     return TensorDictReplayBuffer(storage=storage, batch_size=batch_size, generator=generator)
 
 
-__all__ = ["PRIORITY_KEY", "REPLAY_KINDS", "ReplayConfig", "make_replay_buffer"]
+__all__ = ["PRIORITY_KEY", "REPLAY_KINDS", "STEPS_KEY", "NStepReturns", "ReplayConfig",
+           "make_n_step", "make_replay_buffer"]

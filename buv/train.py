@@ -39,7 +39,7 @@ from buv.config import ConfigError, TrainConfig, load_config, to_container
 from buv.control import make_pid
 from buv.envs.tracking import NonFiniteStateError
 from buv.policy import make_exploration_policy
-from buv.replay import make_replay_buffer
+from buv.replay import STEPS_KEY, make_n_step, make_replay_buffer
 from buv.seeding import RunSeeds
 from buv.training.checkpoint import (
     BEST,
@@ -132,6 +132,7 @@ def train(cfg: TrainConfig, run_dir: str | Path, checkpoint: dict | None = None,
     rb = make_replay_buffer(cfg.replay, cfg.algo.batch_size, cfg.device,
                             generator=seeds.torch_generator("replay", cfg.device))
     collector = make_collector(env, behaviour, cfg.collector.frames_per_batch, -1, cfg.device)
+    n_step = make_n_step(cfg.replay.n_steps, cfg.algo.gamma)
     window = MetricWindow()
     pid_eval = None
     if cfg.eval.enabled and cfg.eval.pid_baseline:  # the PID on the same validation set
@@ -175,7 +176,10 @@ def train(cfg: TrainConfig, run_dir: str | Path, checkpoint: dict | None = None,
         with _StopRequest() as stop:
             for batch in (collector if frames < cfg.total_frames else ()):  # Algorithm 1, 6-15
                 frames += batch.numel()
-                rb.extend(batch.select(*REPLAY_KEYS, strict=False).reshape(-1))  # D <- D u {(s,a,r,s')}
+                stored = batch.select(*REPLAY_KEYS, strict=False)
+                if n_step is not None:  # (s_t, a_t, n-step reward, s_{t+m}, m)
+                    stored = n_step(stored).select(*REPLAY_KEYS, STEPS_KEY, strict=False)
+                rb.extend(stored.reshape(-1))                                   # D <- D u {(s,a,r,s')}
                 window.add_batch(batch, cfg.eval.hold_min)
                 if frames > cfg.collector.init_frames and len(rb) >= cfg.algo.batch_size:
                     for _ in range(cfg.updates_per_batch):                      # lines 16-29

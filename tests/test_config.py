@@ -137,6 +137,7 @@ def test_command_line_overrides_beat_the_preset():
     ("target_update.tau=0", "target_update.tau"),
     ("target_update.fa=0", "target_update.fa"),
     ("replay.size=0", "replay.size"),
+    ("replay.n_steps=0", "replay.n_steps"),
     ("supervision.pro0=2", "supervision.pro0"),
     ("exploration.c0=-1", "exploration.c0"),
     ("pid.p_r=-4", "pid.p_r"),

@@ -39,6 +39,9 @@ from buv.validation import check, choice, integer, join, number, positive
 
 LOSS_FUNCTIONS = ("l2", "smooth_l1", "l1")  # critic regression losses on the TD error
 ACTOR, CRITIC = "actor", "critic"  # the term names every algorithm has
+# m of an n-step transition (absent: 1): the TD target discounts its bootstrap by gamma^m. Under
+# "next" because REDQ's loss keeps only "next" and the actor's keys of a batch.
+STEPS_KEY = ("next", "steps_to_next_obs")
 
 
 @dataclass
@@ -134,10 +137,12 @@ class Algorithm:
     def make_loss(self, cfg: AlgoConfig, actor: TensorDictModule, critic: TensorDictModule,
                   action_spec: TensorSpec | None = None) -> LossModule:
         """The TorchRL loss over ``actor`` / ``critic`` with a TD(0) value estimator at
-        ``cfg.gamma`` (eq. 14: ``delta = r + gamma Q'(s', a') - Q(s, a)``). ``cfg`` is trusted:
-        it was validated where it was built (``buv.config.load_config``, or ``check``)."""
+        ``cfg.gamma`` (eq. 14: ``delta = r + gamma Q'(s', a') - Q(s, a)``; ``gamma^m`` for an
+        n-step transition that has ``STEPS_KEY``). ``cfg`` is trusted: it was validated where it
+        was built (``buv.config.load_config``, or ``check``)."""
         loss = self.build_loss(cfg, actor, critic, action_spec)
         loss.make_value_estimator(ValueEstimators.TD0, gamma=cfg.gamma)
+        loss.value_estimator.set_keys(steps_to_next_obs=STEPS_KEY)
         return loss
 
     def check(self, cfg: AlgoConfig, prefix: str = "algo") -> None:
