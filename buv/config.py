@@ -152,6 +152,14 @@ class TrainConfig:
     def updates_per_batch(self) -> int:
         return max(1, round(self.collector.utd_ratio * self.collector.frames_per_batch))
 
+    @property
+    def total_updates(self) -> int:
+        """The gradient updates of the whole run: ``updates_per_batch`` after each batch from the
+        one that ends at ``first_update_frames`` to the one that reaches ``total_frames``."""
+        fpb = self.collector.frames_per_batch
+        batches = -(-self.total_frames // fpb) - self.first_update_frames // fpb + 1
+        return max(0, batches) * self.updates_per_batch
+
     def validate(self) -> None:
         """Each section under its own key, then what ties sections together."""
         integer("num_threads", self.num_threads, 1)

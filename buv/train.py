@@ -128,7 +128,7 @@ def train(cfg: TrainConfig, run_dir: str | Path, checkpoint: dict | None = None,
     behaviour = WarmupPolicy(policy, cfg.init_policy,
                              generator=seeds.torch_generator("warmup", cfg.device))
     learner = Learner(cfg.algo, cfg.target_update, actor, critic, env.action_spec,
-                      aux_weight=cfg.supervision.aux_weight)
+                      aux_weight=cfg.supervision.aux_weight, total_updates=cfg.total_updates)
     rb = make_replay_buffer(cfg.replay, cfg.algo.batch_size, cfg.device,
                             generator=seeds.torch_generator("replay", cfg.device))
     collector = make_collector(env, behaviour, cfg.collector.frames_per_batch, -1, cfg.device)

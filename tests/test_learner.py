@@ -7,7 +7,7 @@ from tensordict import TensorDict
 
 import buv
 from buv.algorithms import ALGORITHMS, EntropyConfig, Learner, TargetUpdateConfig, get_algorithm
-from buv.config import load_config
+from buv.config import ConfigError, load_config
 from buv.replay import ReplayConfig, make_replay_buffer
 
 torch.set_num_threads(1)
@@ -232,3 +232,56 @@ def test_redq_keeps_an_ensemble_and_crossq_batch_norm_statistics_move(env, trans
     before = [s.clone() for s in stats]
     crossq.update(transitions[:32].clone())
     assert all(not torch.equal(b, s) for b, s in zip(before, stats, strict=True))
+
+
+@pytest.mark.parametrize("schedule,expected", [
+    ("constant", [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]),
+    ("linear", [1.0, 0.8, 0.6, 0.4, 0.2, 0.2]),  # lr_final 0.2 at update 5, and after
+    ("cosine", [1.0, 1 - 0.8 * (1 - 0.5**0.5) / 2, 0.6, 1 - 0.8 * (1 + 0.5**0.5) / 2, 0.2, 0.2]),
+])
+def test_learning_rate_schedules_decay_every_optimizer_to_lr_final(schedule, expected, env,
+                                                                  transitions):
+    entry = get_algorithm("sac")
+    cfg = entry.config(lr_schedule=schedule, lr_final=0.2, actor_lr=3e-4, critic_lr=1e-3,
+                       alpha_lr=2e-3)
+    learner = Learner(cfg, TargetUpdateConfig(), entry.make_actor(action_spec=env.action_spec),
+                      entry.make_critic(), env.action_spec, total_updates=5)
+    base = {"actor": 3e-4, "critic": 1e-3, "alpha": 2e-3}
+    assert set(learner.optimizers) == set(base)
+    for factor in expected:
+        learner.update(transitions[:16].clone())
+        for term, opt in learner.optimizers.items():
+            assert opt.param_groups[0]["lr"] == pytest.approx(base[term] * factor), (term, factor)
+
+
+def test_a_schedule_needs_the_run_length_and_its_values_are_checked(env):
+    with pytest.raises(ValueError, match="total_updates"):
+        _learner("ddpg", env, lr_schedule="linear")
+    for key, value in (("lr_schedule", "step"), ("lr_final", 1.5), ("lr_final", -0.1)):
+        with pytest.raises(ConfigError, match=rf"^algo\.{key}="):
+            load_config({"algo": {key: value}})
+
+
+def test_a_scheduled_learner_resumes_on_the_same_schedule(env, transitions):
+    batch = transitions[:16].clone()
+
+    def make(seed):
+        torch.manual_seed(seed)
+        entry = get_algorithm("td3")
+        return Learner(entry.config(lr_schedule="cosine"), TargetUpdateConfig(),
+                       entry.make_actor(action_spec=env.action_spec), entry.make_critic(),
+                       env.action_spec, total_updates=6)
+
+    src = make(1)
+    for _ in range(3):
+        src.update(batch)
+    dst = make(2)
+    dst.load_state_dict(src.state_dict())
+    torch.manual_seed(5)
+    a = torch.stack([src.update(batch) for _ in range(3)])
+    torch.manual_seed(5)
+    b = torch.stack([dst.update(batch) for _ in range(3)])
+    for k in a.keys():
+        torch.testing.assert_close(a[k], b[k], rtol=0, atol=0, equal_nan=True, msg=k)
+    assert [o.param_groups[0]["lr"] for o in dst.optimizers.values()] == [
+        o.param_groups[0]["lr"] for o in src.optimizers.values()]

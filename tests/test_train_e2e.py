@@ -177,3 +177,23 @@ def test_missing_truncated_or_foreign_checkpoints_raise_checkpoint_error(tmp_pat
     torch.save({"format": "buv-train-checkpoint", "obj": argparse.Namespace(x=1)}, unsafe)
     with pytest.raises(CheckpointError, match="corrupt or unreadable"):
         load_checkpoint(unsafe)  # weights_only=True refuses arbitrary objects
+
+
+@pytest.mark.parametrize("total_frames,init_frames", [(200, 40), (256, 64), (96, 0)])
+def test_total_updates_is_what_a_run_makes_and_a_schedule_ends_at_lr_final(tmp_path, total_frames,
+                                                                           init_frames):
+    from buv.config import load_config
+    from buv.train import train
+
+    cfg = load_config({
+        "num_envs": 4, "total_frames": total_frames, "algo": {"batch_size": 16,
+                                                              "lr_schedule": "linear",
+                                                              "lr_final": 0.25},
+        "collector": {"frames_per_batch": 32, "init_frames": init_frames, "utd_ratio": 0.1},
+        "replay": {"size": 512}, "eval": {"enabled": False},
+        "logger": {"backend": "none", "progress_bar": False}, "env": {"task": {"max_steps": 20}}})
+    train(cfg, tmp_path / "run")
+    learner = load_checkpoint(tmp_path / "run")["learner"]
+    assert learner["num_updates"] == cfg.total_updates > 0
+    for term, lr in (("actor", cfg.algo.actor_lr), ("critic", cfg.algo.critic_lr)):
+        assert learner["optimizers"][term]["param_groups"][0]["lr"] == pytest.approx(lr * 0.25)

@@ -38,6 +38,7 @@ from torchrl.objectives import LossModule, ValueEstimators
 from buv.validation import check, choice, integer, join, number, positive
 
 LOSS_FUNCTIONS = ("l2", "smooth_l1", "l1")  # critic regression losses on the TD error
+LR_SCHEDULES = ("constant", "linear", "cosine")  # each learning rate over the run's updates
 ACTOR, CRITIC = "actor", "critic"  # the term names every algorithm has
 # m of an n-step transition (absent: 1): the TD target discounts its bootstrap by gamma^m. Under
 # "next" because REDQ's loss keeps only "next" and the actor's keys of a batch.
@@ -57,6 +58,8 @@ class AlgoConfig:
     batch_size: int = 128  # T, Algorithm 1: transitions per gradient step (paper: 32)
     loss_function: str = "l2"  # critic loss on delta_t (eq. 14); l2 is eq. 15's squared error
     max_grad_norm: float | None = None  # ours: clip each net's gradient 2-norm; None = no clipping
+    lr_schedule: str = "constant"  # ours: constant | linear | cosine decay of every optimizer's rate over the run's updates
+    lr_final: float = 0.1  # linear/cosine: each rate at the run's last update, as a fraction of its initial one
 
     def validate(self, prefix: str = "algo") -> None:
         number(join(prefix, "gamma"), self.gamma, 0, 1, lo_open=True, unit="(eq. 8)")
@@ -65,6 +68,8 @@ class AlgoConfig:
         integer(join(prefix, "batch_size"), self.batch_size, 1)
         choice(join(prefix, "loss_function"), self.loss_function, LOSS_FUNCTIONS)
         positive(join(prefix, "max_grad_norm"), self.max_grad_norm, none=True)
+        choice(join(prefix, "lr_schedule"), self.lr_schedule, LR_SCHEDULES)
+        number(join(prefix, "lr_final"), self.lr_final, 0, 1, unit="(a fraction of the initial rate)")
 
 
 @dataclass

@@ -17,11 +17,17 @@ Our extension, not the paper's: an optional auxiliary behaviour-cloning term
 (``supervised`` True), added to the actor's term. The paper's supervision is *indirect* -- PID
 actions only enter through the replay buffer and the critic -- so this is off by default
 (``aux_weight=0``).
+
+Also ours: ``algo.lr_schedule`` decays every optimizer's learning rate from its configured value
+at the first update to ``lr_final`` times it at update ``total_updates`` (linearly or along a half
+cosine). The rate is a function of the update count alone, so a resumed run follows the same
+schedule without a scheduler's state.
 """
 
 from __future__ import annotations
 
 import copy
+import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -67,11 +73,14 @@ class Learner:
             derive a target entropy from it.
         aux_weight: weight of our auxiliary PID-imitation term (see the module docstring); 0 = off,
             as in the paper.
+        total_updates: the updates the run will make: the horizon of ``algo_cfg.lr_schedule``
+            (needed unless it is ``constant``).
     """
 
     def __init__(self, algo_cfg: AlgoConfig, target_cfg: TargetUpdateConfig,
                  actor: TensorDictModule, critic: TensorDictModule,
-                 action_spec: TensorSpec | None = None, aux_weight: float = 0.0):
+                 action_spec: TensorSpec | None = None, aux_weight: float = 0.0,
+                 total_updates: int | None = None):
         self.algorithm = get_algorithm(algo_cfg.name)
         self.algo_cfg, self.target_cfg = algo_cfg, target_cfg
         self.actor = actor
@@ -87,6 +96,11 @@ class Learner:
         self.clipped = tuple(term for term, g in groups.items() if g.clip)
         self.optimizers: dict[str, torch.optim.Optimizer] = {
             term: _adam(g.params, g.lr) for term, g in groups.items()}
+        self.base_lrs = {term: g.lr for term, g in groups.items()}
+        if algo_cfg.lr_schedule != "constant" and (total_updates is None or total_updates < 1):
+            raise ValueError(f"algo.lr_schedule={algo_cfg.lr_schedule!r} needs the run's "
+                             f"total_updates (>= 1), got {total_updates!r}")
+        self.total_updates = total_updates
         self.num_updates = 0  # learner updates done (critic steps)
         self.num_actor_updates = 0  # actor steps done (fewer than num_updates with a policy delay)
         device = self.params[CRITIC][0].device
@@ -104,6 +118,8 @@ class Learner:
         ``grad_norm_<term>`` (if clipping). No host synchronisation (no ``.item()``).
         """
         self.num_updates += 1
+        if self.algo_cfg.lr_schedule != "constant":
+            self._set_learning_rates()
         update_actor = self.num_updates % self.policy_delay == 0
         terms = self.algorithm.compute_terms(self.loss_module, batch, update_actor)
         losses = terms.losses
@@ -144,6 +160,22 @@ class Learner:
         if terms.extra:
             metrics.update(terms.extra)
         return TensorDict(metrics, batch_size=[])
+
+    def lr_factor(self, update: int) -> float:
+        """The fraction of each configured rate used at ``update`` (1-based): 1 at the first,
+        ``lr_final`` at ``total_updates`` and after."""
+        cfg = self.algo_cfg
+        if cfg.lr_schedule == "constant":
+            return 1.0
+        p = min(1.0, (update - 1) / max(1, self.total_updates - 1))
+        shape = p if cfg.lr_schedule == "linear" else (1 - math.cos(math.pi * p)) / 2
+        return 1.0 - (1.0 - cfg.lr_final) * shape
+
+    def _set_learning_rates(self) -> None:
+        factor = self.lr_factor(self.num_updates)
+        for term, opt in self.optimizers.items():
+            for group in opt.param_groups:
+                group["lr"] = self.base_lrs[term] * factor
 
     def _step_targets(self, actor_updated: bool) -> None:
         """Eq. 19 (``PeriodicSoftUpdate``: the critic's counter ticks every update, the actor's on

@@ -90,7 +90,7 @@ def learner_rows(cfg, seconds: float, fill: int) -> dict[str, float]:
     actor = entry.make_actor(cfg.model, spec, cfg.device)
     critic = entry.make_critic(cfg.model, cfg.device)
     learner = Learner(cfg.algo, cfg.target_update, actor, critic, spec,
-                      aux_weight=cfg.supervision.aux_weight)
+                      aux_weight=cfg.supervision.aux_weight, total_updates=cfg.total_updates)
     rb = filled_buffer(cfg, fill, torch.Generator().manual_seed(0))
     batch = rb.sample()
 
