@@ -27,6 +27,8 @@ device: cpu
 # Tuned for the default run (see buv/config.py for every key and its default):
 algo:
   gamma: 0.98        # eq. 8; a longer horizon than 0.95 values reaching tolerance sooner
+replay:
+  n_steps: 3         # 3-step returns: the kept policy out-collects the PID (docs/performance.md, Levers)
 env:
   reward:
     lost_penalty: -50.0  # ~ -1/(1 - gamma): losing the target must not pay

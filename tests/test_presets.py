@@ -48,6 +48,15 @@ def test_table2_sweeps_the_five_methods_over_seeds():
     assert composed("experiment=table2").logger.backend == "csv"
 
 
+def test_every_paper_experiment_keeps_the_one_step_target_of_eq_14():
+    assert composed().replay.n_steps == 3  # the default run's, not the paper's
+    arms = [("experiment=table2", f"+table2_method={m}") for m in METHODS]
+    arms += [("experiment=fig7", f"+fig7_algo={a}") for a in ("ddpg", "td3", "sac")]
+    arms += [(f"experiment={e}",) for e in (*METHODS, "paper", "table3", "section7")]
+    for arm in arms:
+        assert composed(*arm).replay.n_steps == 1, arm
+
+
 @pytest.mark.parametrize("method", list(METHODS))
 def test_table2_arms_equal_the_table1_presets(method):
     arm = composed("experiment=table2", f"+table2_method={method}")
@@ -82,7 +91,8 @@ def test_command_line_beats_the_sweep_presets():
 
 @pytest.mark.parametrize("experiment", ["table3", "section7"])
 def test_single_run_presets_are_the_default_training_on_a_static_target(experiment):
-    cfg, default = composed(f"experiment={experiment}"), composed()
+    """... with the paper's one-step TD target: the default's 3-step returns are ours."""
+    cfg, default = composed(f"experiment={experiment}"), composed("replay.n_steps=1")
     assert cfg.algo.name == "ddpg"
     assert tricks(cfg) == (True, True, True, True)
     assert cfg.env.task.target.kind == "static"

@@ -13,6 +13,9 @@ defaults:
   - override /target_update: periodic
   - override /logger: csv   # a sweep of many runs: no wandb folders
 
+replay:
+  n_steps: 1   # eq. 14's one-step TD target, as the paper (conf/config.yaml's default is 3)
+
 hydra:
   sweeper:
     params:

@@ -6,3 +6,6 @@ defaults:
   - override /exploration: decay
   - override /target_update: soft
   - override /supervision: none
+
+replay:
+  n_steps: 1   # eq. 14's one-step TD target, as the paper (conf/config.yaml's default is 3)

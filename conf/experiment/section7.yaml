@@ -16,3 +16,6 @@ defaults:
   - override /target_update: periodic
   - override /task: static
   - override /disturbance: none
+
+replay:
+  n_steps: 1   # eq. 14's one-step TD target, as the paper (conf/config.yaml's default is 3)
