@@ -54,7 +54,8 @@ def test_bench_solve_runs_and_censors_the_unsolved(capsys):
     assert main(["solve", "--seeds", "0", "--frames", "300", "--eval-every", "256", "--sb3-algos",
                  "--set", "collector.init_frames=256"]) == 0
     rows = _table(capsys.readouterr().out)[2:]
-    assert [r[0] for r in rows] == ["buv (make train default: DDPG + PID + PER)"]  # no SB3 rows
+    assert [r[0] for r in rows] == [  # no SB3 rows
+        "buv (make train default: DDPG + PID + PER + 3-step returns)"]
     # 300 frames solve nothing: shown censored, never as a number of frames; the seconds it ran
     # are a lower bound, and there is no baseline median to compare with
     assert rows[0][1:3] == ["0/1", ">300 frames"]

@@ -150,9 +150,11 @@ def bench_solve(seeds: list[int], frames: int, sb3_algos: list[str] = (),
     budget (default ``frames``)."""
     extra = [*overrides, *([] if eval_every is None else [f"eval.interval_frames={eval_every}"])]
     sb3_frames = frames if sb3_frames is None else sb3_frames
-    default = train_config(None, SOLVE_OVERRIDES).algo.name
+    default = train_config(None, SOLVE_OVERRIDES)
+    n = default.replay.n_steps
     base = [buv_time_to_solve(s, frames, extra) for s in seeds]
-    rows = [{"method": f"buv (make train default: {default.upper()} + PID + PER)",
+    rows = [{"method": f"buv (make train default: {default.algo.name.upper()} + PID + PER"
+                       f"{f' + {n}-step returns' if n > 1 else ''})",
              **summarize(base, base)}]
     for algo in sb3_algos:
         for defaults, label in ((True, "SB3 defaults"), (False, "buv's nets/batch/gamma/lr")):
