@@ -27,13 +27,13 @@ def transitions(env):
     return env.rollout(32, break_when_any_done=False).reshape(-1)
 
 
-def _learner(algo, env, seed=0, target=None, aux_weight=0.0, **algo_kw):
+def _learner(algo, env, seed=0, target=None, aux_weight=0.0, total_updates=None, **algo_kw):
     torch.manual_seed(seed)
     entry = get_algorithm(algo)
     actor = entry.make_actor(action_spec=env.action_spec)
     critic = entry.make_critic()
     return Learner(entry.config(**algo_kw), target or TargetUpdateConfig(), actor,
-                   critic, env.action_spec, aux_weight=aux_weight)
+                   critic, env.action_spec, aux_weight=aux_weight, total_updates=total_updates)
 
 
 def _flat(params) -> torch.Tensor:
@@ -129,13 +129,14 @@ def test_same_seed_gives_identical_losses_over_200_updates(algo, env, transition
         torch.testing.assert_close(a[k], b[k], rtol=0, atol=0, equal_nan=True, msg=k)
 
 
+@pytest.mark.parametrize("schedule", ["constant", "cosine"])  # a scheduled learner resumes on it
 @pytest.mark.parametrize("algo", ALGOS)
-def test_state_dict_round_trip_continues_identically(algo, env, transitions):
+def test_state_dict_round_trip_continues_identically(algo, schedule, env, transitions):
     batch = transitions[:16].clone()
-    src = _learner(algo, env, seed=1)
+    src = _learner(algo, env, seed=1, lr_schedule=schedule, total_updates=6)
     for _ in range(3):
         src.update(batch)
-    dst = _learner(algo, env, seed=2)
+    dst = _learner(algo, env, seed=2, lr_schedule=schedule, total_updates=6)
     dst.load_state_dict(src.state_dict())
     assert dst.num_updates == 3
     torch.manual_seed(5)
@@ -144,6 +145,8 @@ def test_state_dict_round_trip_continues_identically(algo, env, transitions):
     b = torch.stack([dst.update(batch) for _ in range(3)])
     for k in a.keys():
         torch.testing.assert_close(a[k], b[k], rtol=0, atol=0, equal_nan=True, msg=k)
+    assert [o.param_groups[0]["lr"] for o in dst.optimizers.values()] == [
+        o.param_groups[0]["lr"] for o in src.optimizers.values()]
 
 
 def test_aux_loss_is_mean_squared_distance_to_pid_on_supervised_samples_only(env):
@@ -241,11 +244,8 @@ def test_redq_keeps_an_ensemble_and_crossq_batch_norm_statistics_move(env, trans
 ])
 def test_learning_rate_schedules_decay_every_optimizer_to_lr_final(schedule, expected, env,
                                                                   transitions):
-    entry = get_algorithm("sac")
-    cfg = entry.config(lr_schedule=schedule, lr_final=0.2, actor_lr=3e-4, critic_lr=1e-3,
-                       alpha_lr=2e-3)
-    learner = Learner(cfg, TargetUpdateConfig(), entry.make_actor(action_spec=env.action_spec),
-                      entry.make_critic(), env.action_spec, total_updates=5)
+    learner = _learner("sac", env, total_updates=5, lr_schedule=schedule, lr_final=0.2,
+                       actor_lr=3e-4, critic_lr=1e-3, alpha_lr=2e-3)
     base = {"actor": 3e-4, "critic": 1e-3, "alpha": 2e-3}
     assert set(learner.optimizers) == set(base)
     for factor in expected:
@@ -261,27 +261,3 @@ def test_a_schedule_needs_the_run_length_and_its_values_are_checked(env):
         with pytest.raises(ConfigError, match=rf"^algo\.{key}="):
             load_config({"algo": {key: value}})
 
-
-def test_a_scheduled_learner_resumes_on_the_same_schedule(env, transitions):
-    batch = transitions[:16].clone()
-
-    def make(seed):
-        torch.manual_seed(seed)
-        entry = get_algorithm("td3")
-        return Learner(entry.config(lr_schedule="cosine"), TargetUpdateConfig(),
-                       entry.make_actor(action_spec=env.action_spec), entry.make_critic(),
-                       env.action_spec, total_updates=6)
-
-    src = make(1)
-    for _ in range(3):
-        src.update(batch)
-    dst = make(2)
-    dst.load_state_dict(src.state_dict())
-    torch.manual_seed(5)
-    a = torch.stack([src.update(batch) for _ in range(3)])
-    torch.manual_seed(5)
-    b = torch.stack([dst.update(batch) for _ in range(3)])
-    for k in a.keys():
-        torch.testing.assert_close(a[k], b[k], rtol=0, atol=0, equal_nan=True, msg=k)
-    assert [o.param_groups[0]["lr"] for o in dst.optimizers.values()] == [
-        o.param_groups[0]["lr"] for o in src.optimizers.values()]

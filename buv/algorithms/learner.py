@@ -161,18 +161,13 @@ class Learner:
             metrics.update(terms.extra)
         return TensorDict(metrics, batch_size=[])
 
-    def lr_factor(self, update: int) -> float:
-        """The fraction of each configured rate used at ``update`` (1-based): 1 at the first,
-        ``lr_final`` at ``total_updates`` and after."""
-        cfg = self.algo_cfg
-        if cfg.lr_schedule == "constant":
-            return 1.0
-        p = min(1.0, (update - 1) / max(1, self.total_updates - 1))
-        shape = p if cfg.lr_schedule == "linear" else (1 - math.cos(math.pi * p)) / 2
-        return 1.0 - (1.0 - cfg.lr_final) * shape
-
     def _set_learning_rates(self) -> None:
-        factor = self.lr_factor(self.num_updates)
+        """Each rate at this update (1-based) of a linear or cosine schedule: the configured one at
+        the first, ``lr_final`` times it at ``total_updates`` and after."""
+        cfg = self.algo_cfg
+        p = min(1.0, (self.num_updates - 1) / max(1, self.total_updates - 1))
+        shape = p if cfg.lr_schedule == "linear" else (1 - math.cos(math.pi * p)) / 2
+        factor = 1.0 - (1.0 - cfg.lr_final) * shape
         for term, opt in self.optimizers.items():
             for group in opt.param_groups:
                 group["lr"] = self.base_lrs[term] * factor
