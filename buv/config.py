@@ -232,6 +232,10 @@ def load_config(cfg: DictConfig | Mapping[str, Any] | TrainConfig | None = None)
         _check_known_keys(node, schema)
         merged = OmegaConf.merge(schema, node)
         out: TrainConfig = OmegaConf.to_object(merged)
+        size = out.env.observation.size  # the networks take what the env observes
+        check("model.obs_dim", out.model.obs_dim, out.model.obs_dim in (ModelConfig.obs_dim, size),
+              f"{size}, the size of env.observation (set from it: leave model.obs_dim unset)")
+        out.model.obs_dim = size
     except OmegaConfBaseException as err:
         key = getattr(err, "full_key", None)
         head = str(err).splitlines()[0]

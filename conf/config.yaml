@@ -9,8 +9,8 @@ defaults:
   - replay: prioritized   # prioritized | uniform
   - exploration: decay    # decay | none
   - target_update: periodic  # periodic | soft
-  - task: static          # static | line | random_walk   (-> env.task)
-  - disturbance: none     # none | state | control | push (-> env.disturbance)
+  - task: static          # static | line | random_walk | mixture   (-> env.task)
+  - disturbance: none     # none | state | control | push | mixed (-> env.disturbance)
   - logger: wandb         # wandb (offline) | csv | tensorboard | none
   - sim: default          # the plant (-> env.sim)
   - experiment: null      # method1 .. method5 (Table I), paper, table2 / fig7 (sweeps), table3, section7

@@ -2,9 +2,11 @@
 
 A scenario says *what the vehicle faces* (target motion, disturbances, plant perturbation, start
 positions, episode length); the base env config (the training run's, or the defaults) says
-everything else (plant, camera, reward weights, observation scaling). A scenario's overrides are
-complete for the knobs it owns: every scenario sets the target kind and all three disturbances, so a
-checkpoint trained under, say, pushes is evaluated on ``static`` without them.
+everything else (plant, camera, reward weights, observation). A scenario's overrides are complete
+for the knobs it owns: every key of the target's motion and of the three disturbances starts from
+its default and then takes the scenario's value, so a checkpoint trained under, say, pushes or a
+mixture of target motions is evaluated on ``static`` without them, and on ``line`` at the
+scenario's speed, not its training distribution's.
 
 Gompertz shaping (eq. 21) is a separate axis: ``condition(scenario, gompertz=True)`` runs any
 scenario with the deployment shaping on (``<name>-gompertz`` in file names and tables).
@@ -17,22 +19,19 @@ scenario with the deployment shaping on (``<name>-gompertz`` in file names and t
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 from buv.envs import EnvConfig, env_config
 from buv.envs.task import PAPER_STARTS_MM
+from buv.sim.target import TargetConfig
+from buv.transforms import DisturbanceConfig
 
 FAR_STARTS_MM = [[800.0, 200.0], [800.0, -200.0]]  # Table III / Figs. 8-9's starts
 
 # Plot kinds and the paper figure each one's style follows by default.
 DEFAULT_FIGURES = {"paths": "fig07", "body": "fig12", "fins": "fig13-14", "reward": "fig15"}
 
-_NO_DISTURBANCE = {
-    "disturbance.state.enabled": False,
-    "disturbance.control.enabled": False,
-    "disturbance.push.enabled": False,
-}
 
 
 class ScenarioError(ValueError):
@@ -71,7 +70,7 @@ class Scenario:
     def env_overrides(self, gompertz: bool = False, max_steps: int | None = None) -> dict[str, Any]:
         """All dotted overrides this scenario applies (start mode fixed, its starts, shaping)."""
         return {
-            **_NO_DISTURBANCE,
+            **_OWNED_DEFAULTS,
             "sim.randomization.enabled": False,
             **dict(self.overrides),
             "task.start.mode": "fixed",
@@ -101,6 +100,11 @@ def flatten_overrides(overrides: Mapping[str, Any], prefix: str = "") -> dict[st
         else:
             out[key] = v
     return out
+
+
+# Every key a scenario owns, at its default (no disturbance, a static target's settings).
+_OWNED_DEFAULTS = {**flatten_overrides(asdict(TargetConfig()), "task.target."),
+                   **flatten_overrides(asdict(DisturbanceConfig()), "disturbance.")}
 
 
 def _sc(name: str, description: str, overrides: Mapping[str, Any], **kw) -> Scenario:

@@ -27,7 +27,7 @@ from buv.validation import check, integer, join, number, positive
 class ModelConfig:
     """Layer sizes of Fig. 4 (Hydra: ``model.*``). The defaults are the paper's exactly."""
 
-    obs_dim: int = 6  # |s|, eq. 6: [D, dx, dy, dpsi, u, r_z] (scaled, see buv.transforms.state)
+    obs_dim: int = 6  # |s|, eq. 6: [D, dx, dy, dpsi, u, r_z]; a training config sets it from its env's observation
     action_dim: int = 2  # |a|: [f_1, f_2], the left and right fin frequencies, in [-1, 1]
     actor_hidden: list[int] = field(default_factory=lambda: [200, 200, 10])  # Fig. 4a hidden 1-3
     critic_embed: int = 200  # Fig. 4b hidden layers 0 (s) and 1 (a), summed, ReLU6

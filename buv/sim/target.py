@@ -1,23 +1,27 @@
-"""Batched target motion in the world frame: static, straight line, random walk (section VII)."""
+"""Batched target motion in the world frame: static, straight line, random walk (section VII), or a
+per-episode mixture of the three (a training distribution for one policy that tracks all of them)."""
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import torch
 
-from buv.validation import choice, join, number, positive
+from buv.validation import check, choice, join, number, positive
 
-TARGET_KINDS = ("static", "line", "random_walk")
+MOTIONS = ("static", "line", "random_walk")  # the motions a target can have; codes 0, 1, 2
+TARGET_KINDS = (*MOTIONS, "mixture")
 
 
 @dataclass
 class TargetConfig:
     """How the target moves; it always starts at the world origin (the paper's setting)."""
 
-    kind: str = "static"  # one of static, line, random_walk
+    kind: str = "static"  # static | line | random_walk | mixture (each episode draws one of the three)
     speed: float = 0.03  # [m/s] line: constant speed; random_walk: initial mean speed
+    speed_min: float | None = None  # [m/s] if set, each episode's speed is uniform in [speed_min, speed]
+    mixture: list[float] = field(default_factory=lambda: [1.0, 1.0, 1.0])  # mixture: weights of static, line, random_walk
     direction_min_deg: float = -180.0  # [deg] line: heading of travel drawn uniformly in [min, max]
     direction_max_deg: float = 180.0  # [deg]
     walk_std: float = 0.02  # [m/s / sqrt(s)] random_walk: velocity diffusion (Ornstein-Uhlenbeck)
@@ -27,9 +31,16 @@ class TargetConfig:
     def validate(self, prefix: str = "task.target") -> None:
         choice(join(prefix, "kind"), self.kind, TARGET_KINDS)
         positive(join(prefix, "max_speed"), self.max_speed, unit="[m/s]")
-        hi = self.max_speed if self.kind == "random_walk" else None
+        walks = self.kind == "random_walk" or (self.kind == "mixture" and self.mixture[2:3] != [0])
+        hi = self.max_speed if walks else None
         number(join(prefix, "speed"), self.speed, lo=0, hi=hi,
                unit="[m/s]" + (" (max_speed bounds a random walk)" if hi is not None else ""))
+        if self.speed_min is not None:
+            number(join(prefix, "speed_min"), self.speed_min, lo=0, hi=self.speed,
+                   unit="[m/s] (speed bounds it), or null for a constant speed")
+        check(join(prefix, "mixture"), self.mixture, len(self.mixture) == len(MOTIONS)
+              and all(math.isfinite(w) and w >= 0 for w in self.mixture) and sum(self.mixture) > 0,
+              "three finite weights >= 0, not all 0, for static, line, random_walk")
         number(join(prefix, "direction_max_deg"), self.direction_max_deg, unit="[deg]")
         number(join(prefix, "direction_min_deg"), self.direction_min_deg,
                hi=self.direction_max_deg, unit="[deg] (direction_max_deg bounds it)")
@@ -38,32 +49,52 @@ class TargetConfig:
 
 
 class TargetMotion:
-    """Positions ``pos`` [N, 2] and velocities ``vel`` [N, 2] of N targets (world frame, m)."""
+    """Positions ``pos`` [N, 2] and velocities ``vel`` [N, 2] of N targets (world frame, m), and
+    each target's motion ``motion`` [N] (an index into ``MOTIONS``, redrawn per episode in a
+    mixture)."""
 
     def __init__(self, cfg: TargetConfig, num_envs: int, device=None, dtype=torch.float32):
         self.cfg = cfg
         self.pos = torch.zeros(num_envs, 2, device=device, dtype=dtype)
         self.vel = torch.zeros(num_envs, 2, device=device, dtype=dtype)
+        code = MOTIONS.index(cfg.kind) if cfg.kind in MOTIONS else 0
+        self.motion = torch.full((num_envs,), code, device=device, dtype=torch.int64)
+        w = torch.tensor(cfg.mixture, dtype=torch.float64)
+        self._cdf = (w.cumsum(0) / w.sum()).to(device=device, dtype=dtype)
 
     def reset(self, mask: torch.Tensor, generator: torch.Generator | None) -> None:
-        """Put the masked targets back at the origin with a fresh velocity."""
-        n = self.pos.shape[0]
+        """Put the masked targets back at the origin with a fresh velocity (and, in a mixture, a
+        fresh motion). The draws of a single-motion target are those of earlier versions, so a
+        seed replays the same episodes."""
+        cfg = self.cfg
+        n, dev, dt = self.pos.shape[0], self.pos.device, self.pos.dtype
         self.pos = torch.where(mask[:, None], torch.zeros_like(self.pos), self.pos)
-        if self.cfg.kind == "static":
+        if cfg.kind == "static":
             return
-        lo, hi = math.radians(self.cfg.direction_min_deg), math.radians(self.cfg.direction_max_deg)
-        heading = lo + (hi - lo) * torch.rand(n, generator=generator, device=self.pos.device,
-                                              dtype=self.pos.dtype)
-        vel = self.cfg.speed * torch.stack((torch.cos(heading), torch.sin(heading)), -1)
+        lo, hi = math.radians(cfg.direction_min_deg), math.radians(cfg.direction_max_deg)
+        heading = lo + (hi - lo) * torch.rand(n, generator=generator, device=dev, dtype=dt)
+        speed = torch.full((n,), cfg.speed, device=dev, dtype=dt)
+        if cfg.speed_min is not None:
+            u = torch.rand(n, generator=generator, device=dev, dtype=dt)
+            speed = cfg.speed_min + (cfg.speed - cfg.speed_min) * u
+        vel = speed[:, None] * torch.stack((torch.cos(heading), torch.sin(heading)), -1)
+        if cfg.kind == "mixture":
+            u = torch.rand(n, 1, generator=generator, device=dev, dtype=dt)
+            motion = (u > self._cdf[:-1]).sum(-1)  # inverse CDF over static, line, random_walk
+            self.motion = torch.where(mask, motion, self.motion)
+            vel = vel.masked_fill((motion == 0)[:, None], 0.0)
         self.vel = torch.where(mask[:, None], vel, self.vel)
 
     def step(self, dt: float, generator: torch.Generator | None) -> None:
         cfg = self.cfg
-        if cfg.kind == "random_walk":
+        if cfg.kind == "static":
+            return
+        if cfg.kind in ("random_walk", "mixture"):
             noise = torch.randn(self.vel.shape, generator=generator, device=self.vel.device,
                                 dtype=self.vel.dtype)
             vel = self.vel * (1.0 - dt / cfg.walk_tau) + cfg.walk_std * math.sqrt(dt) * noise
             speed = vel.norm(dim=-1, keepdim=True).clamp_min(1e-9)
-            self.vel = vel * (cfg.max_speed / speed).clamp(max=1.0)
-        if cfg.kind != "static":
-            self.pos = self.pos + self.vel * dt
+            vel = vel * (cfg.max_speed / speed).clamp(max=1.0)
+            self.vel = vel if cfg.kind == "random_walk" else torch.where(
+                (self.motion == 2)[:, None], vel, self.vel)
+        self.pos = self.pos + self.vel * dt

@@ -20,9 +20,13 @@ from buv.transforms._common import EventClock, reset_mask
 from buv.validation import integer, join, number
 
 
-def _validate_event(prefix: str, prob: float, duration: int) -> None:
-    number(join(prefix, "prob"), prob, 0, 1, unit="(a probability per control step)")
-    integer(join(prefix, "duration"), duration, 1)
+def _validate_event(prefix: str, cfg) -> None:
+    number(join(prefix, "prob"), cfg.prob, 0, 1, unit="(a probability per control step)")
+    integer(join(prefix, "duration"), cfg.duration, 1)
+    number(join(prefix, "episode_prob"), cfg.episode_prob, 0, 1,
+           unit="(the chance that an episode has this disturbance at all)")
+    number(join(prefix, "gain_min"), cfg.gain_min, 0, 1,
+           unit="(each episode's magnitude is uniform in [gain_min, 1] x the configured one)")
 
 
 @dataclass
@@ -33,9 +37,11 @@ class StateDisturbanceConfig:
     prob: float = 0.05  # chance per control step that an event starts
     duration: int = 4  # [control steps] length of an event; fresh noise every step of it
     std_mm: float = 50.0  # [mm] std of the noise on x_o and y_o (the paper's 50 mm)
+    episode_prob: float = 1.0  # chance that a (vehicle, episode) has these events at all (training mixes)
+    gain_min: float = 1.0  # each episode's magnitude is uniform in [gain_min, 1] x the configured one
 
     def validate(self, prefix: str = "disturbance.state") -> None:
-        _validate_event(prefix, self.prob, self.duration)
+        _validate_event(prefix, self)
         number(join(prefix, "std_mm"), self.std_mm, lo=0, unit="[mm]")
 
 
@@ -48,9 +54,11 @@ class ControlDisturbanceConfig:
     prob: float = 0.05  # chance per control step that an event starts
     duration: int = 4  # [control steps]
     std: float = 0.5  # std of the noise added to each fin frequency (then clipped to [-1, 1])
+    episode_prob: float = 1.0  # chance that a (vehicle, episode) has these events at all (training mixes)
+    gain_min: float = 1.0  # each episode's magnitude is uniform in [gain_min, 1] x the configured one
 
     def validate(self, prefix: str = "disturbance.control") -> None:
-        _validate_event(prefix, self.prob, self.duration)
+        _validate_event(prefix, self)
         number(join(prefix, "std"), self.std, lo=0)
 
 
@@ -63,9 +71,11 @@ class PushConfig:
     duration: int = 2  # [control steps] a push lasts duration * control_dt seconds
     force: float = 1.0  # [N] force magnitude, in a uniformly random body-frame direction
     moment: float = 0.1  # [N m] yaw moment, uniform in [-moment, moment]
+    episode_prob: float = 1.0  # chance that a (vehicle, episode) has these events at all (training mixes)
+    gain_min: float = 1.0  # each episode's magnitude is uniform in [gain_min, 1] x the configured one
 
     def validate(self, prefix: str = "disturbance.push") -> None:
-        _validate_event(prefix, self.prob, self.duration)
+        _validate_event(prefix, self)
         number(join(prefix, "force"), self.force, lo=0, unit="[N]")
         number(join(prefix, "moment"), self.moment, lo=0, unit="[N m]")
 
@@ -89,9 +99,13 @@ def _flag_spec(spec: Composite, key: str) -> None:
 class _EventTransform(Transform):
     flag_key: str
 
-    def __init__(self, prob: float, duration: int, seed: int | None, **kwargs):
+    def __init__(self, cfg, seed: int | None, **kwargs):
         super().__init__(**kwargs)
-        self.clock = EventClock(prob, duration, seed)
+        self.clock = EventClock(cfg.prob, cfg.duration, seed, cfg.episode_prob, cfg.gain_min)
+
+    def _gain(self, n: int) -> torch.Tensor | float:
+        """[N, 1] each vehicle's magnitude factor this episode (1.0 when it does not vary)."""
+        return self.clock.gain[:n, None] if self.clock.varies else 1.0
 
     def _flag(self, td: TensorDictBase) -> torch.Tensor:
         active = self.clock.active
@@ -117,14 +131,15 @@ class StateDisturbance(_EventTransform):
     stream = "disturbance.state"  # its random stream (buv.seeding)
 
     def __init__(self, cfg: StateDisturbanceConfig, seed: int | None = None):
-        super().__init__(cfg.prob, cfg.duration, seed, in_keys=["target_body"], out_keys=["target_body"])
+        super().__init__(cfg, seed, in_keys=["target_body"], out_keys=["target_body"])
         self.std = cfg.std_mm / 1000.0
 
     def _call(self, td: TensorDictBase) -> TensorDictBase:
         tb = td.get("target_body")
         n = tb.shape[0]
         active = self.clock.tick(n, tb.device)
-        xy = tb[..., :2] + active[:, None] * self.std * self.clock.randn(n, 2, device=tb.device)
+        noise = self.clock.randn(n, 2, device=tb.device)
+        xy = tb[..., :2] + active[:, None] * self._gain(n) * self.std * noise
         td.set("target_body", torch.cat((xy, torch.atan2(xy[..., 1:2], xy[..., 0:1])), -1))
         td.set(self.flag_key, active[:, None])
         return td
@@ -139,14 +154,14 @@ class ControlDisturbance(_EventTransform):
     stream = "disturbance.control"
 
     def __init__(self, cfg: ControlDisturbanceConfig, seed: int | None = None, action_key: str = "action"):
-        super().__init__(cfg.prob, cfg.duration, seed, in_keys_inv=[action_key], out_keys_inv=[action_key])
+        super().__init__(cfg, seed, in_keys_inv=[action_key], out_keys_inv=[action_key])
         self.std = cfg.std
 
     def _inv_apply_transform(self, action: torch.Tensor) -> torch.Tensor:
         n = action.shape[0]
         active = self.clock.tick(n, action.device)
         noise = self.clock.randn(n, action.shape[-1], device=action.device)
-        return (action + active[:, None] * self.std * noise).clamp(-1.0, 1.0)
+        return (action + active[:, None] * self._gain(n) * self.std * noise).clamp(-1.0, 1.0)
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
         next_tensordict.set(self.flag_key, self._flag(next_tensordict))
@@ -161,7 +176,7 @@ class RandomPush(_EventTransform):
     stream = "disturbance.push"
 
     def __init__(self, cfg: PushConfig, seed: int | None = None):
-        super().__init__(cfg.prob, cfg.duration, seed, in_keys_inv=[], out_keys_inv=[])
+        super().__init__(cfg, seed, in_keys_inv=[], out_keys_inv=[])
         self.cfg = cfg
         self.wrench: torch.Tensor | None = None
 
@@ -173,7 +188,7 @@ class RandomPush(_EventTransform):
         angle = 2 * math.pi * self.clock.rand(n, device=dev)
         fresh = torch.stack((self.cfg.force * torch.cos(angle), self.cfg.force * torch.sin(angle),
                              self.cfg.moment * (2 * self.clock.rand(n, device=dev) - 1)), -1)
-        self.wrench = torch.where(self.clock.started[:, None], fresh, self.wrench)
+        self.wrench = torch.where(self.clock.started[:, None], fresh * self._gain(n), self.wrench)
         tensordict.set("external_wrench", self.wrench * active[:, None])
         return tensordict
 

@@ -1,4 +1,10 @@
-"""``TrackingState``: the MDP observation of eq. 5/6, scaled for the networks."""
+"""``TrackingState``: the MDP observation of eq. 5/6, scaled for the networks, optionally with what a
+memoryless policy needs to perceive motion (ours, not the paper's): the last executed fin command and
+a history of the last k frames.
+
+Eq. 5 alone cannot tell a target that moves with the vehicle from one the vehicle approaches (the
+same dx, dy and own speed u), so a policy on it settles behind a moving target. Two frames tell the
+relative motion apart; the previous command tells what the lagging fins are doing."""
 
 from __future__ import annotations
 
@@ -9,7 +15,7 @@ from tensordict import TensorDictBase
 from torchrl.data import Composite, Unbounded
 from torchrl.envs import Transform
 
-from buv.validation import check, join
+from buv.validation import check, integer, join
 
 
 @dataclass
@@ -17,11 +23,27 @@ class ObservationConfig:
     """Scales that bring each state component of eq. 5 to order one (no raw mm into an MLP)."""
 
     scale: list[float] = field(default_factory=lambda: [0.4, 0.3, 0.8, 0.15, 0.4])  # dx [m], dy [m], dpsi [rad], u [m/s], r [rad/s]
+    previous_action: bool = False  # append the fin command executed last (fin_command [2]) to each frame
+    history: int = 1  # k: the observation stacks the last k frames, newest first (1 = eq. 5's alone)
 
     def validate(self, prefix: str = "observation") -> None:
         check(join(prefix, "scale"), self.scale,
               len(self.scale) == 5 and all(0 < s < float("inf") for s in self.scale),
               "five finite numbers > 0 for dx, dy, dpsi, u, r")
+        integer(join(prefix, "history"), self.history, 1, 64)
+
+    @property
+    def frame_size(self) -> int:
+        """Entries of one frame: eq. 5's 6, plus the 2 fin commands with ``previous_action``."""
+        return STATE_SIZE + 2 * self.previous_action
+
+    @property
+    def size(self) -> int:
+        """Entries of the observation: ``history`` frames."""
+        return self.frame_size * self.history
+
+
+STATE_SIZE = 6  # |s| of eq. 6: [D, dx, dy, dpsi, u, r]
 
 
 def tracking_state(target_body: torch.Tensor, velocity: torch.Tensor, p_c: torch.Tensor,
@@ -35,32 +57,72 @@ def tracking_state(target_body: torch.Tensor, velocity: torch.Tensor, p_c: torch
     return torch.cat((d_flag, raw * inv_scale), -1)
 
 
+def stack_frames(frame: torch.Tensor, previous: torch.Tensor | None, history: int) -> torch.Tensor:
+    """The observation of ``history`` frames, newest first: ``frame`` [..., F] followed by the
+    newest ``history - 1`` frames of ``previous`` [..., F * history] (the last observation), or
+    ``frame`` repeated where there is none (an episode's first step)."""
+    if history == 1:
+        return frame
+    if previous is None:
+        return frame.repeat(*(1,) * (frame.ndim - 1), history)
+    return torch.cat((frame, previous[..., :frame.shape[-1] * (history - 1)]), -1)
+
+
 class TrackingState(Transform):
-    """Writes ``observation`` = [D, dx/s1, dy/s2, dpsi/s3, u/s4, r/s5] (eq. 5) from the raw keys.
+    """Writes ``observation`` = [D, dx/s1, dy/s2, dpsi/s3, u/s4, r/s5] (eq. 5) from the raw keys,
+    and with ``cfg.previous_action`` the executed ``fin_command`` after it; with ``cfg.history``
+    = k > 1, the last k such frames, newest first (eq. 5 stays the first 6 entries).
 
     dx, dy are the target's body-frame position minus P_c; dpsi is its bearing minus psi_c = 0;
     D is 1 while ||(dx, dy)|| < tolerance (eq. 2). D is computed from the ``target_body`` this
     transform sees, so a state disturbance placed before it corrupts D consistently.
+
+    The history lives in the tensordict, not in the transform: a step stacks its frame on the
+    ``observation`` of the step's input (the last one), a reset repeats the first frame. So a
+    partial reset, a replay buffer and a checkpoint need nothing of this transform's.
     """
 
     def __init__(self, workspace_center: tuple[float, float], tolerance: float,
                  cfg: ObservationConfig | None = None, out_key: str = "observation"):
         cfg = ObservationConfig() if cfg is None else cfg
-        super().__init__(in_keys=["target_body", "vehicle_velocity"], out_keys=[out_key])
+        in_keys = ["target_body", "vehicle_velocity"] + ["fin_command"] * cfg.previous_action
+        super().__init__(in_keys=in_keys, out_keys=[out_key])
         self.register_buffer("p_c", torch.tensor(workspace_center, dtype=torch.float32))
         self.register_buffer("inv_scale", 1.0 / torch.tensor(cfg.scale, dtype=torch.float32))
         self.tolerance = float(tolerance)
         self.out_key = out_key
+        self.previous_action, self.history, self.size = cfg.previous_action, cfg.history, cfg.size
+
+    def _frame(self, td: TensorDictBase) -> torch.Tensor:
+        frame = tracking_state(td.get("target_body"), td.get("vehicle_velocity"),
+                               self.p_c, self.inv_scale, self.tolerance)
+        if self.previous_action:
+            frame = torch.cat((frame, td.get("fin_command")), -1)
+        return frame
 
     def _call(self, td: TensorDictBase) -> TensorDictBase:
-        td.set(self.out_key, tracking_state(td.get("target_body"), td.get("vehicle_velocity"),
-                                            self.p_c, self.inv_scale, self.tolerance))
+        td.set(self.out_key, stack_frames(self._frame(td), None, self.history))
         return td
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        frame = self._frame(next_tensordict)
+        previous = tensordict.get(self.out_key, None) if self.history > 1 else None
+        if self.history > 1 and previous is None:
+            raise KeyError(f"history={self.history}: the step's input must carry the last "
+                           f"{self.out_key!r} (what reset or the last step returned), whose "
+                           "frames the new observation continues")
+        if previous is not None and previous.shape[-1] != self.size:
+            raise ValueError(f"the step's input has an {self.out_key!r} of {previous.shape[-1]} "
+                             f"entries; this env's observation has {self.size} "
+                             f"(history={self.history} frames of {frame.shape[-1]})")
+        next_tensordict.set(self.out_key, stack_frames(frame, previous, self.history))
+        return next_tensordict
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
         return self._call(tensordict_reset)
 
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:
         observation_spec[self.out_key] = Unbounded(
-            shape=(*observation_spec.shape, 6), dtype=torch.float32, device=observation_spec.device)
+            shape=(*observation_spec.shape, self.size), dtype=torch.float32,
+            device=observation_spec.device)
         return observation_spec
