@@ -14,6 +14,14 @@ clip to [-1, 1] and, with ``gompertz=true``, the shaping of eq. 21. Its output, 
 control period. A JSON beside it (``policy.json``) gives that layout with units, the control
 period, the constants in the graph and the run's whole config.
 
+A policy whose observation has a history or the previous command (``env.observation.history`` > 1
+or ``.previous_action``, e.g. ``experiment=robust``) keeps that memory outside the graph, so the
+graph stays a pure function: it takes two more inputs, ``memory`` [batch, M] (what it returned
+last, the last observation and fin command) and ``first`` [batch, 1] (1 on an episode's first
+step, when ``memory`` is ignored, else 0), and returns ``memory_out`` [batch, M] beside ``fins``.
+The controller feeds ``memory_out`` back as the next ``memory`` (``examples/deploy.py``);
+``policy.json`` gives M and the inputs.
+
 Keys: ``format`` (onnx | torchscript), ``gompertz`` (auto = as the run trained | true | false),
 ``checkpoint_name`` (best | last, for a run dir), ``out`` (the policy file; the JSON goes beside).
 ONNX needs the ``[export]`` extra (onnx, onnxruntime, onnxscript).
@@ -31,7 +39,7 @@ import torch
 from torch import nn
 
 from buv.transforms.shaping import ShapingConfig, gompertz
-from buv.transforms.state import tracking_state
+from buv.transforms.state import STATE_SIZE, stack_frames, tracking_state
 
 log = logging.getLogger("buv.export")
 
@@ -51,28 +59,54 @@ class ExportError(ValueError):
 
 
 class SensorPolicy(nn.Module):
-    """sensor [..., 4] = (x_o, y_o, u, r) -> fins [..., 2], everything between inside."""
+    """sensor [..., 4] = (x_o, y_o, u, r) -> fins [..., 2], everything between inside; with a
+    history or the previous command, ``(sensor, memory, first) -> (fins, memory_out)`` (see the
+    module docstring): ``memory`` = [the last observation, the last fins]."""
 
     def __init__(self, net: nn.Module, stochastic: bool, workspace_center, tolerance: float,
-                 scale, shaping: ShapingConfig | None):
+                 scale, shaping: ShapingConfig | None, history: int = 1,
+                 previous_action: bool = False):
         super().__init__()
         self.net, self.stochastic = net, bool(stochastic)
         self.register_buffer("p_c", torch.tensor(workspace_center, dtype=torch.float32))
         self.register_buffer("inv_scale", 1.0 / torch.tensor(scale, dtype=torch.float32))
         self.tolerance = float(tolerance)
         self.shaping = shaping
+        self.history, self.previous_action = int(history), bool(previous_action)
+        self.obs_size = (STATE_SIZE + 2 * self.previous_action) * self.history
 
-    def forward(self, sensor: torch.Tensor) -> torch.Tensor:
+    @property
+    def stateful(self) -> bool:
+        return self.history > 1 or self.previous_action
+
+    @property
+    def memory_size(self) -> int:
+        return self.obs_size + 2 if self.stateful else 0
+
+    def forward(self, sensor: torch.Tensor, memory: torch.Tensor | None = None,
+                first: torch.Tensor | None = None):
         x, y = sensor[..., 0:1], sensor[..., 1:2]
         target_body = torch.cat((x, y, torch.atan2(y, x)), -1)
         velocity = torch.cat((sensor[..., 2:3], torch.zeros_like(x), sensor[..., 3:4]), -1)
-        out = self.net(tracking_state(target_body, velocity, self.p_c, self.inv_scale,
-                                      self.tolerance))
+        frame = tracking_state(target_body, velocity, self.p_c, self.inv_scale, self.tolerance)
+        if self.stateful:
+            fresh = first > 0.5  # an episode's first step: no last observation, fins at rest
+            last_obs = memory[..., :self.obs_size]
+            last_fins = torch.where(fresh, torch.zeros_like(memory[..., -2:]), memory[..., -2:])
+            if self.previous_action:
+                frame = torch.cat((frame, last_fins), -1)
+            obs = torch.where(fresh, stack_frames(frame, None, self.history),
+                              stack_frames(frame, last_obs, self.history))
+        else:
+            obs = frame
+        out = self.net(obs)
         fins = torch.tanh(out[..., :2]) if self.stochastic else out  # SAC: the TanhNormal's mode
         fins = fins.clamp(-1.0, 1.0)  # what the env executes
         if self.shaping is not None:
             c = self.shaping
             fins = gompertz(fins, c.k, c.a, c.b, c.quantum)
+        if self.stateful:
+            return fins, torch.cat((obs, fins), -1)
         return fins
 
 
@@ -87,9 +121,10 @@ def sensor_policy(policy, gompertz_shaping: bool) -> SensorPolicy:
     stochastic = isinstance(policy.actor, ProbabilisticActor)  # trunk -> (loc, scale) -> TanhNormal
     net = policy.actor.module[0].module[0] if stochastic else policy.actor.module
     (state,) = [t for t in mdp_transforms(cfg.env) if isinstance(t, TrackingState)]
-    return SensorPolicy(net, stochastic, state.p_c.tolist(), state.tolerance,
-                        cfg.env.observation.scale,
-                        cfg.env.shaping if gompertz_shaping else None).eval()
+    obs = cfg.env.observation
+    return SensorPolicy(net, stochastic, state.p_c.tolist(), state.tolerance, obs.scale,
+                        cfg.env.shaping if gompertz_shaping else None, obs.history,
+                        obs.previous_action).eval()
 
 
 def export_policy(checkpoint: str | Path, fmt: str = "onnx", gompertz_shaping: str | bool = "auto",
@@ -110,15 +145,20 @@ def export_policy(checkpoint: str | Path, fmt: str = "onnx", gompertz_shaping: s
     out = (Path(policy.info["run_dir"]) / "export" / f"policy{SUFFIX[fmt]}" if out is None
            else Path(out))
     out.parent.mkdir(parents=True, exist_ok=True)
-    example = torch.tensor([[0.4, 0.0, 0.0, 0.0], [0.8, 0.2, 0.05, -0.1]])
+    example: tuple = (torch.tensor([[0.4, 0.0, 0.0, 0.0], [0.8, 0.2, 0.05, -0.1]]),)
+    names, outputs = ["sensor"], ["fins"]
+    if module.stateful:
+        example += (torch.zeros(2, module.memory_size), torch.tensor([[1.0], [0.0]]))
+        names, outputs = ["sensor", "memory", "first"], ["fins", "memory_out"]
     tmp = out.with_name(out.name + ".tmp")
     logging.getLogger("torch.onnx").setLevel(logging.ERROR)  # "torchvision is not installed" x4
     with torch.no_grad(), warnings.catch_warnings():
         warnings.simplefilter("ignore", FutureWarning)  # torch.jit's deprecation notice
         if fmt == "onnx":
-            torch.onnx.export(module, (example,), str(tmp), input_names=["sensor"],
-                              output_names=["fins"], opset_version=OPSET, dynamo=True,
-                              dynamic_shapes={"sensor": {0: torch.export.Dim("batch")}},
+            batch = torch.export.Dim("batch")
+            torch.onnx.export(module, example, str(tmp), input_names=names,
+                              output_names=outputs, opset_version=OPSET, dynamo=True,
+                              dynamic_shapes={n: {0: batch} for n in names},
                               external_data=False, verbose=False)
         else:
             torch.jit.trace(module, example).save(str(tmp))
@@ -129,8 +169,16 @@ def export_policy(checkpoint: str | Path, fmt: str = "onnx", gompertz_shaping: s
                   "layout": [dict(zip(("name", "unit", "meaning"), s, strict=True)) for s in SENSOR]},
         "output": {"name": "fins", "shape": ["batch", 2], "dtype": "float32",
                    "layout": [dict(zip(("name", "unit", "meaning"), f, strict=True)) for f in FINS]},
+        "memory": ({"inputs": {"memory": ["batch", module.memory_size], "first": ["batch", 1]},
+                    "output": {"memory_out": ["batch", module.memory_size]},
+                    "meaning": "feed memory_out back as the next call's memory; first = 1 on an "
+                               "episode's first step (memory ignored), else 0",
+                    "history": module.history, "previous_action": module.previous_action}
+                   if module.stateful else None),
         "control_period_s": cfg.env.sim.control_dt,
-        "in_graph": {"observation": "eq. 5 (bearing, D flag, scaled errors)",
+        "in_graph": {"observation": "eq. 5 (bearing, D flag, scaled errors)"
+                                    + (f", the last fins, {module.history} frames"
+                                       if module.stateful else ""),
                      "workspace_center_m": [round(v, 6) for v in module.p_c.tolist()],
                      "tolerance_m": module.tolerance,
                      "observation_scale": list(cfg.env.observation.scale),

@@ -2,7 +2,7 @@
 
     policy = buv.load_policy("runs/2025-01-01/12-00-00")          # the run's best.pt
     policy = buv.load_policy("runs/.../checkpoints/last.pt")       # a .pt file alone is enough
-    action = policy(observation)                                   # [..., 6] -> [..., 2] in [-1, 1]
+    action = policy(observation)     # [..., policy.config.env.observation.size] -> [..., 2] in [-1, 1]
     td = policy(env.reset())                                       # or a TensorDict: writes "action"
 
 The checkpoint is untrusted input: it is read with ``torch.load(weights_only=True)`` and checked by

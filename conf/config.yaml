@@ -13,7 +13,7 @@ defaults:
   - disturbance: none     # none | state | control | push | mixed (-> env.disturbance)
   - logger: wandb         # wandb (offline) | csv | tensorboard | none
   - sim: default          # the plant (-> env.sim)
-  - experiment: null      # method1 .. method5 (Table I), paper, table2 / fig7 (sweeps), table3, section7
+  - experiment: null      # method1 .. method5 (Table I), paper, table2 / fig7 (sweeps), table3, section7, robust
   - override hydra/help: train    # buv-train --help: conf/hydra/help/train.yaml
   - override hydra/launcher: local  # sweeps: local (joblib, 2 at once) | basic | submitit_local | slurm | ray
 

@@ -7,7 +7,9 @@ onnxruntime only (no torch, no buv):
 ``policy.json`` beside the ``.onnx`` says what goes in and out: ``sensor`` = [x_o, y_o, u, r]
 (target position in the body frame [m] from the stereo camera, surge speed [m/s], yaw rate
 [rad/s]) and ``fins`` = [f_1, f_2] (normalised left/right fin frequencies in [-1, 1]), and the
-control period. On the vehicle, ``read_sensors`` and ``command_fins`` are the board's drivers;
+control period. A policy with memory (a history of observations or the previous command, e.g.
+``experiment=robust``) also takes ``memory`` and ``first`` and returns ``memory_out``:
+``Policy`` keeps it between calls and ``reset()`` starts a new episode. On the vehicle, ``read_sensors`` and ``command_fins`` are the board's drivers;
 ``--demo`` feeds a fixed reading (a target 0.8 m ahead, 0.2 m to starboard, at rest) instead.
 """
 
@@ -32,10 +34,23 @@ class Policy:
         self.session = ort.InferenceSession(str(onnx_file), providers=["CPUExecutionProvider"])
         self.input = self.meta["input"]["name"]
         self.period = float(self.meta["control_period_s"])
+        mem = self.meta.get("memory")
+        self.memory = None if mem is None else np.zeros((1, mem["inputs"]["memory"][1]), np.float32)
+        self.first = True
+
+    def reset(self) -> None:
+        """A new episode: the next call ignores the memory of the last one."""
+        self.first = True
 
     def __call__(self, sensor) -> np.ndarray:
         x = np.asarray(sensor, dtype=np.float32).reshape(1, 4)
-        return self.session.run(None, {self.input: x})[0][0]
+        if self.memory is None:
+            return self.session.run(None, {self.input: x})[0][0]
+        first = np.array([[1.0 if self.first else 0.0]], dtype=np.float32)
+        fins, self.memory = self.session.run(None, {self.input: x, "memory": self.memory,
+                                                    "first": first})
+        self.first = False
+        return fins[0]
 
 
 def control_loop(policy: Policy, read_sensors: Callable[[], np.ndarray],

@@ -1,7 +1,8 @@
 """``buv/Tracking-v0``: one vehicle as a gymnasium env, through the same simulator and transforms.
 
 Any gymnasium client can train on it; it is also the single-vehicle baseline of ``buv.bench``.
-Observation: the scaled MDP state of eq. 5 (6 floats); action: the two fin frequencies in [-1, 1];
+Observation: the scaled MDP state of eq. 5 (6 floats; more with ``observation.history`` or
+``.previous_action``, see ``buv.transforms.state``); action: the two fin frequencies in [-1, 1];
 reward: eq. 7 (``TrackingReward``). ``info`` carries the raw physical quantities.
 ``render_mode="rgb_array"`` returns a top-down picture (``buv.envs.render``) from ``render()``;
 ``"human"`` shows it in a matplotlib window at every step, at the control rate.
@@ -34,7 +35,8 @@ class BUVTrackingGymEnv(gym.Env):
             raise ValueError(f"render_mode={render_mode!r} is not allowed: render_mode must be "
                              f"None or one of {self.metadata['render_modes']}")
         self._env = make_env(1, **overrides)
-        self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(6,), dtype=np.float32)
+        self.observation_space = gym.spaces.Box(
+            -np.inf, np.inf, shape=(self._env.env_config.observation.size,), dtype=np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         self.render_mode = render_mode
         self.metadata = {**self.metadata,  # one frame per control step

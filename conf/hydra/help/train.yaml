@@ -18,12 +18,13 @@ template: |-
     replay=prioritized | uniform             the replay buffer (buv/replay.py)
     exploration=decay | none                 Gaussian action noise, decaying per episode (eq. 20)
     target_update=periodic | soft            target networks: copies every few updates, or Polyak
-    task=static | line | random_walk         the target's motion (-> env.task, buv/envs/task.py)
-    disturbance=none | state | control | push   disturbances of section VII (-> env.disturbance)
+    task=static | line | random_walk | mixture   the target's motion (-> env.task, buv/sim/target.py)
+    disturbance=none | state | control | push | mixed   disturbances of section VII (-> env.disturbance)
     logger=wandb | csv | tensorboard | none  where metrics go (wandb offline); metrics.csv always
     sim=default                              the plant's parameters (-> env.sim, buv/sim/params.py)
-    experiment=method1..method5 | paper | table2 | fig7 | table3 | section7
-                                             the paper's presets (conf/experiment/, docs/experiments.md)
+    experiment=method1..method5 | paper | table2 | fig7 | table3 | section7 | robust
+                                             the paper's presets, and robust: one policy for every
+                                             scenario (conf/experiment/, docs/experiments.md)
     hydra/launcher=local | basic | joblib | submitit_local | slurm | ray     where a sweep's jobs run
     hydra/sweeper=basic | lr_search          grid sweep, or an Optuna search (the [optuna] extra)
 

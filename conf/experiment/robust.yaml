@@ -1,0 +1,20 @@
+# @package _global_
+# One policy for every scenario of Section VII and Table III (ours; the paper trains on a static
+# target only, docs/results.md, Section VII): make train's default (DDPG + PID supervision +
+# prioritized replay + 3-step returns + periodic targets) trained on a distribution of what the
+# evaluation faces, with an observation that can perceive motion.
+#   python -m buv.train experiment=robust seed=0
+#   python -m buv.eval checkpoint=runs/<date>/<time> controller=both scenarios=all
+# Chosen from the levers measured on 3 seeds in docs/performance.md ("A policy for every scenario");
+# best.pt is chosen on validation episodes drawn from this training distribution, never on the
+# evaluation's scenarios or test starts.
+defaults:
+  - override /task: mixture       # per episode: static, line or random walk, 0.01-0.05 m/s
+  - override /disturbance: mixed  # per episode: each disturbance in 1/4 of episodes, 0.25-1 x its size
+
+env:
+  observation:
+    history: 3              # the last 3 frames: the relative motion of the target is observable
+    previous_action: true   # and the fin command last executed (the fins lag it)
+eval:
+  validation_starts: 48     # a mixture needs more validation episodes than one static task

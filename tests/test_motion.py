@@ -1,0 +1,264 @@
+"""Issue 19's training distribution and motion-aware observations: the target-motion mixture
+(``task=mixture``), per-episode disturbances (``episode_prob``, ``gain_min``), the observation
+history and previous command (``env.observation.history`` / ``.previous_action``) through the env,
+the training config, the gymnasium env, ``buv-export`` and ``examples/deploy.py``."""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from torchrl.envs.utils import check_env_specs
+
+import buv
+from buv.config import ConfigError, load_config
+from buv.envs import env_config
+from buv.experiments.scenarios import SCENARIOS
+from buv.sim.target import MOTIONS, TargetConfig, TargetMotion
+from buv.transforms._common import EventClock
+from buv.validation import ConfigError as ValidationError
+
+ROOT = Path(__file__).resolve().parents[1]
+MIXTURE = {"target": {"kind": "mixture", "mixture": [1.0, 2.0, 1.0], "speed_min": 0.01,
+                      "speed": 0.05}}
+
+
+# --- the target-motion mixture --------------------------------------------------------------------
+def test_mixture_draws_each_episodes_motion_by_its_weights_and_speed_in_range():
+    cfg = TargetConfig(kind="mixture", mixture=[1.0, 2.0, 1.0], speed_min=0.01, speed=0.05)
+    tm = TargetMotion(cfg, 40_000)
+    g = torch.Generator().manual_seed(0)
+    tm.reset(torch.ones(40_000, dtype=torch.bool), g)
+    share = torch.bincount(tm.motion, minlength=3).double() / 40_000
+    assert torch.allclose(share, torch.tensor([0.25, 0.5, 0.25], dtype=torch.float64), atol=0.01)
+    speed = tm.vel.norm(dim=-1)
+    assert bool((speed[tm.motion == 0] == 0).all())
+    moving = speed[tm.motion != 0]
+    assert float(moving.min()) >= 0.01 - 1e-6 and float(moving.max()) <= 0.05 + 1e-6
+    assert float(moving.mean()) == pytest.approx(0.03, abs=5e-4)  # uniform in [0.01, 0.05]
+
+
+def test_mixture_moves_each_target_as_its_own_motion():
+    tm = TargetMotion(TargetConfig(kind="mixture", speed=0.03), 300)
+    g = torch.Generator().manual_seed(1)
+    tm.reset(torch.ones(300, dtype=torch.bool), g)
+    v0 = tm.vel.clone()
+    for _ in range(20):
+        tm.step(0.2, g)
+    static, line, walk = (tm.motion == k for k in range(3))
+    assert bool((tm.pos[static] == 0).all())
+    assert torch.allclose(tm.vel[line], v0[line])  # a line keeps its velocity
+    assert torch.allclose(tm.pos[line], v0[line] * 0.2 * 20, atol=1e-5)
+    assert not torch.allclose(tm.vel[walk], v0[walk])  # a random walk's velocity diffuses
+    assert float(tm.vel[walk].norm(dim=-1).max()) <= TargetConfig().max_speed + 1e-6
+
+
+def test_partial_reset_redraws_only_the_reset_vehicles_motion():
+    tm = TargetMotion(TargetConfig(kind="mixture"), 64)
+    g = torch.Generator().manual_seed(2)
+    tm.reset(torch.ones(64, dtype=torch.bool), g)
+    before, vel = tm.motion.clone(), tm.vel.clone()
+    mask = torch.zeros(64, dtype=torch.bool)
+    mask[:8] = True
+    tm.reset(mask, g)
+    assert torch.equal(tm.motion[8:], before[8:]) and torch.equal(tm.vel[8:], vel[8:])
+
+
+@pytest.mark.parametrize("kind", ["line", "random_walk"])
+def test_a_single_motion_draws_what_it_drew_before_the_mixture_existed(kind):
+    """The committed results replay: with no speed range the heading is the one draw per reset."""
+    cfg = TargetConfig(kind=kind)
+    tm = TargetMotion(cfg, 16)
+    tm.reset(torch.ones(16, dtype=torch.bool), torch.Generator().manual_seed(3))
+    g = torch.Generator().manual_seed(3)
+    heading = -math.pi + 2 * math.pi * torch.rand(16, generator=g)
+    want = cfg.speed * torch.stack((torch.cos(heading), torch.sin(heading)), -1)
+    assert torch.allclose(tm.vel, want)
+
+
+@pytest.mark.parametrize("override, key", [
+    ({"mixture": [1.0, 1.0]}, "task.target.mixture"),
+    ({"mixture": [0.0, 0.0, 0.0]}, "task.target.mixture"),
+    ({"mixture": [1.0, -1.0, 1.0]}, "task.target.mixture"),
+    ({"speed_min": 0.06, "speed": 0.05}, "task.target.speed_min"),
+    ({"kind": "mixture", "speed": 0.09}, "task.target.speed"),  # above a random walk's max_speed
+    ({"kind": "circle"}, "task.target.kind"),
+])
+def test_bad_target_distribution_is_refused_naming_its_key(override, key):
+    with pytest.raises((ConfigError, ValidationError), match=key.replace(".", r"\.")):
+        env_config(task={"target": override})
+
+
+# --- per-episode disturbances -----------------------------------------------------------------------
+def test_episode_prob_zero_means_no_event_and_one_means_the_old_clock():
+    off = EventClock(0.5, 2, seed=0, episode_prob=0.0)
+    off.reset(torch.ones(256, dtype=torch.bool))
+    assert not any(bool(off.tick(256, "cpu").any()) for _ in range(20))
+    old, new = EventClock(0.2, 3, seed=4), EventClock(0.2, 3, seed=4, episode_prob=1.0, gain_min=1.0)
+    for c in (old, new):
+        c.reset(torch.ones(64, dtype=torch.bool))
+    for _ in range(30):
+        assert torch.equal(old.tick(64, "cpu"), new.tick(64, "cpu"))
+
+
+def test_episode_prob_sets_the_share_of_disturbed_episodes_and_gain_their_size():
+    c = EventClock(1.0, 1, seed=5, episode_prob=0.3, gain_min=0.25)
+    c.reset(torch.ones(20_000, dtype=torch.bool))
+    active = c.tick(20_000, "cpu")
+    assert float(active.float().mean()) == pytest.approx(0.3, abs=0.015)
+    assert float(c.gain.min()) >= 0.25 and float(c.gain.max()) <= 1.0
+    assert float(c.gain.mean()) == pytest.approx(0.625, abs=0.01)
+
+
+def test_push_magnitude_scales_with_the_episodes_gain():
+    env = buv.make_env(512, seed=0, disturbance={"push": {"enabled": True, "prob": 1.0,
+                                                          "gain_min": 0.0}})
+    push = [t for t in env.transform if type(t).__name__ == "RandomPush"][0]
+    env.rollout(2, break_when_any_done=False)
+    force = push.wrench[:, :2].norm(dim=-1)
+    assert torch.allclose(force, push.clock.gain * 1.0, atol=1e-5)
+    assert float(force.min()) < 0.1 and float(force.max()) > 0.9
+
+
+@pytest.mark.parametrize("key", ["episode_prob", "gain_min"])
+def test_bad_episode_disturbance_is_refused_naming_its_key(key):
+    with pytest.raises((ConfigError, ValidationError), match=rf"disturbance\.state\.{key}"):
+        env_config(disturbance={"state": {"enabled": True, key: 1.5}})
+
+
+def test_scenarios_own_the_training_distribution_keys():
+    """A policy trained on the mixture and the mixed disturbances is evaluated on each scenario's
+    own target and disturbances, not its training distribution's."""
+    base = env_config(task=MIXTURE, disturbance={"push": {"enabled": True, "gain_min": 0.2,
+                                                          "episode_prob": 0.3}})
+    line = SCENARIOS["line"].env_config(base)
+    assert line.task.target == TargetConfig(kind="line")
+    push = SCENARIOS["push"].env_config(base).disturbance.push
+    assert (push.enabled, push.episode_prob, push.gain_min) == (True, 1.0, 1.0)
+    assert SCENARIOS["static"].env_config(base).disturbance.push.enabled is False
+
+
+# --- the observation --------------------------------------------------------------------------------
+HIST = {"history": 3, "previous_action": True}
+
+
+def test_history_env_passes_the_spec_checks_and_has_the_stacked_size():
+    env = buv.make_env(4, seed=0, task=MIXTURE, observation=HIST)
+    check_env_specs(env)
+    assert env.observation_spec["observation"].shape == (4, 24)
+    assert env.env_config.observation.size == 24
+
+
+def test_history_stacks_the_last_frames_newest_first_and_restarts_at_each_reset():
+    env = buv.make_env(32, seed=1, task=MIXTURE, observation=HIST, task__max_steps=12)
+    td = env.rollout(40, break_when_any_done=False)
+    obs, nxt = td["observation"], td["next", "observation"]
+    done = td["next", "done"].squeeze(-1)
+    for t in range(1, 40):
+        cont = ~done[:, t - 1]  # the vehicles that did not end at step t - 1
+        assert torch.equal(obs[cont, t], nxt[cont, t - 1])
+        assert torch.equal(nxt[cont, t, 8:], obs[cont, t, :16])  # the older frames shift back
+        reset = done[:, t - 1]
+        if reset.any():  # a fresh episode: its first frame three times
+            first = obs[reset, t]
+            assert torch.equal(first[:, 8:16], first[:, :8]) and torch.equal(first[:, 16:], first[:, :8])
+            assert bool((first[:, 6:8] == 0).all())  # fins at rest
+    assert bool(done.any())  # episodes of 12 steps: the resets were exercised
+    # the frame's last two entries are the command the env executed last
+    assert torch.equal(nxt[..., 6:8], td["next", "fin_command"])
+
+
+def test_default_observation_is_eq_5_alone():
+    env = buv.make_env(2, seed=0)
+    assert env.observation_spec["observation"].shape == (2, 6)
+
+
+def test_training_config_sizes_the_networks_from_the_observation():
+    cfg = load_config({"env": {"observation": HIST}})
+    assert cfg.model.obs_dim == 24
+    assert load_config({}).model.obs_dim == 6
+    with pytest.raises(ConfigError, match=r"model\.obs_dim"):
+        load_config({"env": {"observation": HIST}, "model": {"obs_dim": 7}})
+
+
+@pytest.mark.parametrize("bad", [0, -1, 65])
+def test_bad_history_is_refused_naming_its_key(bad):
+    with pytest.raises((ConfigError, ValidationError), match=r"observation\.history"):
+        env_config(observation={"history": bad})
+
+
+def test_gym_env_observation_space_follows_the_history():
+    import gymnasium as gym
+
+    env = gym.make("buv/Tracking-v0", observation=HIST)
+    obs, _ = env.reset(seed=0)
+    assert env.observation_space.shape == (24,) and obs.shape == (24,)
+    obs2, *_ = env.step(np.zeros(2, np.float32))
+    assert np.array_equal(obs2[8:16], obs[:8])
+
+
+# --- a trained history policy end to end ------------------------------------------------------------
+TINY = ["num_envs=4", "total_frames=128", "collector.frames_per_batch=64",
+        "collector.init_frames=64", "algo.batch_size=32", "env.task.max_steps=30",
+        "eval.interval_frames=128", "eval.validation_starts=4", "eval.pid_baseline=false",
+        "logger=none", "logger.progress_bar=false"]
+
+
+@pytest.fixture(scope="module")
+def robust_run(tmp_path_factory) -> Path:
+    """A tiny run of ``experiment=robust`` (mixture, mixed disturbances, 3 frames + command)."""
+    run_dir = tmp_path_factory.mktemp("robust") / "run"
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "OMP_NUM_THREADS": "1"}
+    proc = subprocess.run([sys.executable, "-m", "buv.train", "experiment=robust", *TINY,
+                           f"hydra.run.dir={run_dir}"], cwd=ROOT, env=env, capture_output=True,
+                          text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return run_dir
+
+
+def test_robust_run_trains_and_loads_with_the_stacked_observation(robust_run):
+    policy = buv.load_policy(robust_run)
+    assert policy.config.env.observation.size == 24 and policy.config.model.obs_dim == 24
+    assert policy.config.env.task.target.kind == "mixture"
+    assert policy(torch.zeros(5, 24)).shape == (5, 2)
+
+
+def _episode(policy, steps=60):
+    env = buv.make_env(1, cfg=policy.config.env, seed=3, task__target__kind="line",
+                       disturbance__state__enabled=False, disturbance__control__enabled=False,
+                       disturbance__push__enabled=False)
+    with torch.no_grad():
+        td = env.rollout(steps, policy, break_when_any_done=True)
+    tb, vel = td["target_body"][0], td["vehicle_velocity"][0]
+    sensor = torch.cat((tb[:, :2], vel[:, 0:1], vel[:, 2:3]), -1)
+    return sensor, td["action"][0]
+
+
+@pytest.mark.skipif(importlib.util.find_spec("onnxruntime") is None,
+                    reason="the [export] extra (onnx, onnxruntime) is not installed")
+def test_exported_history_policy_acts_as_the_eager_one_over_a_whole_episode(robust_run, tmp_path):
+    import json
+
+    from buv.export import export_policy
+
+    meta = export_policy(robust_run, "onnx", out=tmp_path / "policy.onnx")
+    assert json.loads(Path(meta["json"]).read_text())["memory"]["inputs"]["memory"] == ["batch", 26]
+    sensor, want = _episode(buv.load_policy(robust_run))
+    sys.path.insert(0, str(ROOT / "examples"))
+    try:
+        from deploy import Policy
+    finally:
+        sys.path.pop(0)
+    onnx_policy = Policy(tmp_path / "policy.onnx")
+    for episode in range(2):  # reset() starts the second episode afresh
+        onnx_policy.reset()
+        got = np.stack([onnx_policy(s.numpy()) for s in sensor])
+        np.testing.assert_allclose(got, want.numpy(), atol=1e-5)
+    assert len(sensor) > 20
