@@ -21,7 +21,7 @@ import buv
 from buv.config import ConfigError, load_config
 from buv.envs import env_config
 from buv.experiments.scenarios import SCENARIOS
-from buv.sim.target import MOTIONS, TargetConfig, TargetMotion
+from buv.sim.target import TargetConfig, TargetMotion
 from buv.transforms._common import EventClock
 from buv.validation import ConfigError as ValidationError
 
@@ -257,7 +257,7 @@ def test_exported_history_policy_acts_as_the_eager_one_over_a_whole_episode(robu
     finally:
         sys.path.pop(0)
     onnx_policy = Policy(tmp_path / "policy.onnx")
-    for episode in range(2):  # reset() starts the second episode afresh
+    for _ in range(2):  # reset() starts the second episode afresh
         onnx_policy.reset()
         got = np.stack([onnx_policy(s.numpy()) for s in sensor])
         np.testing.assert_allclose(got, want.numpy(), atol=1e-5)
