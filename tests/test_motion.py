@@ -262,3 +262,58 @@ def test_exported_history_policy_acts_as_the_eager_one_over_a_whole_episode(robu
         got = np.stack([onnx_policy(s.numpy()) for s in sensor])
         np.testing.assert_allclose(got, want.numpy(), atol=1e-5)
     assert len(sensor) > 20
+
+
+# --- the Section VII study ----------------------------------------------------------------------------
+def test_section7_grid_is_every_scenario_from_random_starts_then_the_shaped_ones():
+    from buv.experiments.section7 import GOMPERTZ_SCENARIOS, grid
+
+    g = grid(8)
+    assert [c.name for c in g] == [*SCENARIOS, *(f"{s}-gompertz" for s in GOMPERTZ_SCENARIOS)]
+    assert all(c.starts == "random" and c.episodes == 8 for c in g)
+    assert [c.gompertz for c in g] == [False] * len(SCENARIOS) + [True] * len(GOMPERTZ_SCENARIOS)
+    assert [c.name for c in grid(2, scenarios=["line", "push"])] == ["line", "push", "line-gompertz"]
+
+
+def _goal_rows(cond, scenario, seed, controller, reward, success, err):
+    import pandas as pd
+
+    return pd.DataFrame({"condition": cond, "scenario": scenario, "controller": controller,
+                         "unit": f"{controller}-{seed}", "policy_seed": seed, "episode": range(4),
+                         "cumulative_reward": reward, "success": success, "reached": True,
+                         "err_mean_mm": err})
+
+
+def test_seed_goal_needs_reward_and_success_at_the_pids_and_the_line_and_walk_extras():
+    import pandas as pd
+
+    from buv.experiments.studies import _seed_goal
+
+    pid = [_goal_rows(c, c, float("nan"), "pid", 100.0, [True, True, False, False], 10.0)
+           for c in ("static", "line", "random_walk")]
+    pol = [_goal_rows("static", "static", 0, "policy", 101.0, [True, True, True, False], 9.0),
+           _goal_rows("line", "line", 0, "policy", 150.0, [True, True, True, False], 9.0),  # 75%
+           _goal_rows("random_walk", "random_walk", 0, "policy", 100.0, [True, True, False, False], 9.0),
+           _goal_rows("static", "static", 1, "policy", 99.0, [True] * 4, 9.0),  # less reward
+           _goal_rows("line", "line", 1, "policy", 150.0, [True] * 4, 9.0),
+           _goal_rows("random_walk", "random_walk", 1, "policy", 120.0, [True] * 4, 11.0)]  # err
+    df = pd.concat([*pol, *pid], ignore_index=True)
+    text = "\n".join(_seed_goal({"comparison": {"baselines": ["pid"]}}, df))
+    assert "| static | 0 | 101.0 | 100.0 | 0.75 | 0.50 | 9.0 | 10.0 | yes |" in text
+    assert "| line | 0 | 150.0 | 100.0 | 0.75 | 0.50 | 9.0 | 10.0 | no |" in text
+    assert "| random_walk | 0 | 100.0 | 100.0 | 0.50 | 0.50 | 9.0 | 10.0 | yes |" in text
+    assert "missed: seed 0: line; seed 1: static, random_walk." in text
+    assert "by 0 of 2 seeds" in text
+
+
+def test_section7_study_runs_through_its_command_and_the_report_recomputes_it(robust_run, tmp_path):
+    from buv.experiments.section7 import main
+    from buv.experiments.studies import TABLE_FILE, report_study
+
+    out = tmp_path / "s7"
+    assert main(["--checkpoints", str(robust_run), "--out", str(out), "--random-starts", "2",
+                 "--scenarios", "static", "line", "--resamples", "20"]) == 0
+    table = (out / TABLE_FILE).read_text()
+    assert "## The goal per policy seed" in table and "| line-gompertz | 0 |" in table
+    assert report_study(out) == table
+    assert main(["--checkpoints", str(robust_run), "--out", str(out), "--scenarios", "circle"]) == 2

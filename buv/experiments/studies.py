@@ -393,6 +393,50 @@ def _policy_vs_baselines(study: dict, df: pd.DataFrame) -> list[str]:
     return lines
 
 
+LINE_SUCCESS_GOAL = 0.8  # issue 19: the policy succeeds on the line target from >= 80% of the starts
+
+
+def _seed_goal(study: dict, df: pd.DataFrame) -> list[str]:
+    """Per policy seed and condition: the policy's mean cumulative reward and success rate beside
+    the baseline's on the same episodes, and whether it meets the goal of
+    ``buv.experiments.section7`` (reward >= and success >= the baseline's; on ``line`` success
+    >= ``LINE_SUCCESS_GOAL``; on ``random_walk`` a lower mean tracking error)."""
+    (base,) = study["comparison"]["baselines"]
+    pol, ref = df[df.controller == POLICY], df[df.controller == base]
+    lines = ["## The goal per policy seed", "",
+             f"Each seed's policy against {base} on the same episodes: mean cumulative reward, "
+             "success rate, and (random walk) the mean tracking error from the first reach on "
+             f"[mm] (over the reached episodes). 'meets': reward >= and success >= {base}'s; on "
+             f"the line target also success >= {LINE_SUCCESS_GOAL:.0%}; on the random walk also "
+             f"an error below {base}'s.", "",
+             f"| condition | seed | reward | {base} reward | success | {base} success | "
+             f"err mean [mm] | {base} err mean [mm] | meets |", "|" + "---|" * 9]
+    met: dict[int, list[str]] = {}
+    for cond, g in pol.groupby("condition", sort=False):
+        r = ref[ref.condition == cond]
+        rr, rs = r["cumulative_reward"].mean(), r["success"].mean()
+        re = r.loc[r.reached, "err_mean_mm"].mean()
+        scenario = str(g["scenario"].iloc[0]) if "scenario" in g else cond
+        for seed, h in g.groupby("policy_seed", sort=True):
+            pr, ps = h["cumulative_reward"].mean(), h["success"].mean()
+            pe = h.loc[h.reached, "err_mean_mm"].mean()
+            ok = pr >= rr and ps >= rs
+            if scenario == "line":
+                ok = ok and ps >= LINE_SUCCESS_GOAL
+            if scenario == "random_walk":
+                ok = ok and math.isfinite(pe) and pe < re
+            if not ok:
+                met.setdefault(int(seed), []).append(cond)
+            lines.append(f"| {cond} | {int(seed)} | {pr:.1f} | {rr:.1f} | {ps:.2f} | {rs:.2f} | "
+                         f"{_num(pe, '{:.1f}')} | {_num(re, '{:.1f}')} | {'yes' if ok else 'no'} |")
+    seeds = sorted(int(s) for s in pol["policy_seed"].unique())
+    lines += ["", "Goal met on every condition by "
+              f"{sum(s not in met for s in seeds)} of {len(seeds)} seeds"
+              + ("." if not met else "; missed: " + "; ".join(
+                  f"seed {s}: {', '.join(c)}" for s, c in sorted(met.items())) + ".")]
+    return lines
+
+
 SMOOTHNESS = (("tv_per_step", "TV / step", "{:.3f}"), ("reversals_per_step", "reversals / step", "{:.3f}"),
               ("saturated_fraction", "saturated", "{:.3f}"))
 
@@ -477,4 +521,6 @@ def report_study(out: str | Path) -> str:
              "steps: the mean over the reached episodes only, beside how many never reached "
              "(censored: never averaged in). Definitions: `buv/evaluation.py`.", "",
              *_summary_table(df, keys, extra), "", *COMPARISONS[comp](study, df)]
+    if study["comparison"].get("seed_goal"):
+        lines += ["", *_seed_goal(study, df)]
     return "\n".join(lines) + "\n"
