@@ -31,11 +31,12 @@ from buv.envs import EnvConfig
 from buv.models import ModelConfig
 from buv.policy import ExplorationConfig, SupervisionConfig
 from buv.replay import ReplayConfig
-from buv.training.collect import INIT_POLICIES
-from buv.training.logging import LOGGER_BACKENDS, WANDB_MODES
 from buv.validation import ConfigError, check, choice, integer, join, number, positive
 
 DEVICES = re.compile(r"^(cpu|cuda(:\d+)?|mps)$")
+INIT_POLICIES = ("random", "pid")  # buv.training.collect.WarmupPolicy's modes
+LOGGER_BACKENDS = ("wandb", "csv", "tensorboard", "none")  # buv.training.logging.make_logger's
+WANDB_MODES = ("offline", "online", "disabled")
 
 
 
@@ -246,10 +247,10 @@ def to_container(cfg: TrainConfig) -> dict:
 
 
 def register_configs() -> None:
-    """Store the schema behind ``conf/config.yaml`` (whose defaults list starts with
+    """Store the schema behind ``buv/conf/config.yaml`` (whose defaults list starts with
     ``train_schema``): every group file then merges into a typed node, so that a typo'd key or a
     wrong type fails while Hydra composes, naming the key. Each registered algorithm's config is
-    stored as ``schema/algo/<name>``, which its ``conf/algo/<name>.yaml`` extends (its defaults
+    stored as ``schema/algo/<name>``, which its ``buv/conf/algo/<name>.yaml`` extends (its defaults
     list), so each ``algo`` option is typed by its own dataclass; the primary schema types
     ``algo`` by their common base, which every one of them extends. (Outside the ``algo`` group,
     so that ``algo=`` offers only the YAML options.)"""

@@ -6,7 +6,7 @@ on named scenarios (``buv.experiments.scenarios``), with the Gompertz shaping of
     python -m buv.eval checkpoint=runs/.../checkpoints/last.pt controller=checkpoint
     python -m buv.eval scenarios=all gompertz=both episodes=8
     python -m buv.eval scenarios=[state_disturbance,control_disturbance] checkpoint=...
-    python -m buv.eval eval=table3 checkpoint=...              # a preset of conf/eval/
+    python -m buv.eval eval=table3 checkpoint=...              # a preset of buv/conf/eval/
     python -m buv.eval checkpoint=... test_starts=256 seed=1   # a bigger test set, other draws
 
 Every condition runs each controller on two start sets (``buv.evaluation``): the scenario's fixed
@@ -25,7 +25,6 @@ table) and the PNG plots of the fixed-start episodes (``fig07_paths_static.png``
 
 from __future__ import annotations
 
-import csv
 import json
 import logging
 import math
@@ -46,6 +45,7 @@ from buv.experiments.controllers import (
     load_checkpoint_controller,
     pid_controller,
 )
+from buv.experiments.outputs import episode_rows, json_safe, per_start, write_csv
 from buv.experiments.scenarios import (
     ScenarioError,
     condition_name,
@@ -70,7 +70,7 @@ class EvalError(ConfigError):
 
 @dataclass
 class EvalRunConfig:
-    """``python -m buv.eval`` (``conf/eval.yaml``)."""
+    """``python -m buv.eval`` (``buv/conf/eval.yaml``)."""
 
     num_threads: int = 1  # torch intra-op threads (keep 1 on a busy 2-core box)
     controller: str = "auto"  # auto (both if a checkpoint is given, else pid) | pid | checkpoint | both
@@ -120,21 +120,6 @@ class EvalRunConfig:
         self.pid.validate("pid")
 
 
-def json_safe(v):
-    """JSON-safe: NaN/inf -> None, tensors/paths -> plain values."""
-    if isinstance(v, float):
-        return v if math.isfinite(v) else None
-    if isinstance(v, dict):
-        return {str(k): json_safe(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [json_safe(x) for x in v]
-    if isinstance(v, torch.Tensor):
-        return json_safe(v.tolist())
-    if isinstance(v, Path):
-        return str(v)
-    return v
-
-
 def build_controllers(cfg: EvalRunConfig) -> list[Controller]:
     """The controllers to compare: the checkpoints' actors (in the order given), then the PID."""
     mode = cfg.controller
@@ -160,16 +145,6 @@ def build_controllers(cfg: EvalRunConfig) -> list[Controller]:
     return out
 
 
-def write_csv(path: Path, rows: list[dict]) -> None:
-    cols: list[str] = []
-    for r in rows:
-        cols.extend(k for k in r if k not in cols)
-    with path.open("w", newline="") as f:
-        w = csv.DictWriter(f, cols, restval="")
-        w.writeheader()
-        w.writerows(rows)
-
-
 def _cell(v, fmt: str) -> str:
     return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else fmt.format(v)
 
@@ -191,36 +166,6 @@ def markdown_table(conditions: dict) -> str:
                              f"{res['episodes']} | {_cell(res['control_steps'], '{:.1f}')} | "
                              + " | ".join(cells) + " |")
     return "\n".join(lines)
-
-
-def episode_rows(ep: evaluation.Episodes, metrics: dict, **fixed) -> list[dict]:
-    """One dict per episode (the rows of ``episodes.csv``), ``fixed`` columns first."""
-    rows = []
-    keys = [k for k in metrics if not k.startswith("_")]
-    for i in range(ep.num):
-        row = dict(fixed)
-        row.update({"episode": i, "start_x_mm": round(float(ep.starts_mm[i, 0]), 3),
-                    "start_y_mm": round(float(ep.starts_mm[i, 1]), 3), "repeat": int(ep.repeat[i])})
-        for k in keys:
-            v = metrics[k][i]
-            row[k] = bool(v) if v.dtype == torch.bool else (
-                int(v) if not v.is_floating_point() else round(float(v), 6))
-        rows.append(row)
-    return rows
-
-
-def per_start(ep: evaluation.Episodes, metrics: dict) -> list[dict]:
-    """Per fixed start (over its repeats): Table III's columns (cumulative reward, control steps
-    of the reached repeats), success and how many repeats reached."""
-    out = []
-    for s in torch.unique(ep.start_index).tolist():
-        sel = ep.start_index == s
-        agg = evaluation.summarize({k: v[sel] for k, v in metrics.items()})
-        x, y = ep.starts_mm[sel][0].tolist()
-        out.append({"start_mm": [x, y], **{k: agg[k] for k in (
-            "episodes", "success_rate", "reached", "control_steps", "cumulative_reward",
-            "err_mean_mm", "lost_episodes")}})
-    return out
 
 
 def evaluate(cfg: EvalRunConfig, out_dir: str | Path) -> dict:
@@ -287,7 +232,7 @@ def evaluate(cfg: EvalRunConfig, out_dir: str | Path) -> dict:
                                        max_steps=env_cfg0.task.max_steps)
                 plots.extend(p.name for p in files)
             if cfg.video:
-                from buv.video import condition_video
+                from buv.experiments.video import condition_video
 
                 videos.append(condition_video({k: ep.traj for k, ep in runs.items()}, env_cfg0,
                                               out_dir / f"video_{cond}", cfg.plot_episode).name)
@@ -361,7 +306,7 @@ def _hydra_main():
 
     _register()
 
-    @hydra.main(version_base="1.3", config_path="../conf", config_name="eval")
+    @hydra.main(version_base="1.3", config_path="pkg://buv.conf", config_name="eval")
     def main(cfg: DictConfig) -> None:
         torch.set_num_threads(int(cfg.get("num_threads", 1)))
         try:

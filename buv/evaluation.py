@@ -3,7 +3,7 @@ definition of each episode metric.
 
 Used by the training loop's evaluation (``buv.train``: validation set, ``best.pt``), by
 ``python -m buv.eval`` (the paper's starts and a held-out test set), by the PID tuner
-(``buv.control.tune``) and by the training metrics of finished episodes
+(``buv.experiments.tune_pid``) and by the training metrics of finished episodes
 (``buv.training.logging.MetricWindow``). Nothing else computes success, hold or control steps.
 
 Per-episode definitions (``docs/experiments.md`` lists the same, once). They read the episode's

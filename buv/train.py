@@ -1,6 +1,6 @@
 """``python -m buv.train``: Algorithm 1 of the paper (any algorithm of ``buv.algorithms.registry``,
 with or without the PID supervisor) on the batched BUV env, configured by Hydra
-(``conf/config.yaml``, schema in ``buv.config``).
+(``buv/conf/config.yaml``, schema in ``buv.config``).
 
     python -m buv.train                                  # the paper's algorithm + PID + PER + periodic targets
     python -m buv.train algo=<name> supervision=none logger=csv total_frames=50000
@@ -357,7 +357,7 @@ def _hydra_main():
     from hydra.core.hydra_config import HydraConfig
     from omegaconf import DictConfig
 
-    @hydra.main(version_base="1.3", config_path="../conf", config_name="config")
+    @hydra.main(version_base="1.3", config_path="pkg://buv.conf", config_name="config")
     def main(cfg: DictConfig) -> float:
         torch.set_num_threads(int(cfg.get("num_threads", 1)))
         try:

@@ -12,22 +12,48 @@ from buv.algorithms import ALGORITHMS
 
 BUV = Path(__file__).resolve().parents[1] / "buv"
 FOUNDATION = {"seeding", "validation"}  # import nothing from buv; anyone may import them
-# A lower layer and the packages it may import (besides itself and FOUNDATION). Any other
-# top-level module of buv is the application layer (config, train, training, eval, experiments,
-# report, bench, ...), which may import every layer.
+# A lower layer and the packages it may import (besides itself and FOUNDATION).
 ALLOWED = {
     "sim": set(),
     "transforms": {"sim"},
     "envs": {"sim", "transforms"},
     "evaluation": {"sim", "envs"},
-    "control": {"sim", "transforms", "envs", "evaluation"},
+    "control": {"sim", "envs"},  # envs: TaskConfig, a type annotation of make_pid
     "models": set(),
     "algorithms": {"models"},
     "policy": set(),
     "replay": set(),
     **{name: set() for name in FOUNDATION},
 }
-APPLICATION = None  # marker: unrestricted
+APPLICATION = None  # marker: a top-level package that is not a lower layer
+
+# The application floor above them (docs/architecture.md, "Application"): each unit, named by a
+# dotted module prefix (a module belongs to the unit of its longest matching prefix), and the
+# units it may import besides itself, the lower layers and the foundation. Bottom to top: the
+# schema and the parts the commands drive; the runs (a library function and its command); the
+# commands over runs and parts. The map is checked to be acyclic: nothing imports back up.
+FLOOR = {
+    # the schema (buv.conf: its YAML) and the parts
+    "config": set(),
+    "conf": set(),
+    "training": set(),  # the training run's parts: collection, logging, checkpoints, run dirs
+    "load": {"config", "training"},  # a trained policy back from a run dir or .pt
+    "experiments": {"load"},  # scenarios, controllers, outputs, studies, plots, video, tune_pid
+    "report": set(),  # a sweep's runs, their statistics, figures and report.md
+    # the runs: python -m buv.train, buv.eval, buv-export
+    "train": {"config", "training"},
+    "eval": {"experiments"},
+    "export": {"config", "load"},
+    # the commands over them
+    "experiments.results": {"conf", "config", "eval", "report"},
+    "experiments.table3": {"experiments"},
+    "experiments.gompertz": {"experiments"},
+    "report.cli": {"experiments", "report"},
+    "report.__main__": {"report.cli"},
+    "bench": {"__init__", "conf", "config", "report", "train"},
+    "cli": set(),  # runs each command by its module's name
+    "__init__": {"load"},  # the public API
+}
 
 
 def _layer(path: Path) -> str:
@@ -35,13 +61,17 @@ def _layer(path: Path) -> str:
     return rel.parts[0] if rel.parts[0] != "__init__" else "__init__"
 
 
-def _imports(path: Path) -> list[tuple[int, str]]:
-    """(line, buv top-level package) of every absolute import of buv in ``path``, wherever it is
-    written (module level, inside functions, under TYPE_CHECKING)."""
+def _imported_modules(path: Path) -> list[tuple[int, str]]:
+    """(line, dotted module below buv) of every absolute import of buv in ``path``, wherever it is
+    written (module level, inside functions, under TYPE_CHECKING); ``from buv import x`` counts
+    as ``x`` when ``x`` is a module of buv, ``import buv`` as ``__init__``."""
     out = []
     for node in ast.walk(ast.parse(path.read_text(), str(path))):
         if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            names = [node.module]
+            if node.module == "buv":
+                names = [f"buv.{a.name}" if _is_module(a.name) else "buv" for a in node.names]
+            else:
+                names = [node.module]
         elif isinstance(node, ast.Import):
             names = [a.name for a in node.names]
         else:
@@ -49,8 +79,42 @@ def _imports(path: Path) -> list[tuple[int, str]]:
         for name in names:
             parts = name.split(".")
             if parts[0] == "buv":
-                out.append((node.lineno, parts[1] if len(parts) > 1 else "__init__"))
+                out.append((node.lineno, ".".join(parts[1:]) or "__init__"))
     return out
+
+
+def _is_module(name: str) -> bool:
+    return (BUV / f"{name}.py").is_file() or (BUV / name / "__init__.py").is_file()
+
+
+def _imports(path: Path) -> list[tuple[int, str]]:
+    """(line, buv top-level package) of every absolute import of buv in ``path``."""
+    return [(line, mod.split(".")[0]) for line, mod in _imported_modules(path)]
+
+
+def _module(path: Path) -> str:
+    """``buv/report/cli.py`` -> ``report.cli``; ``buv/bench/__init__.py`` -> ``bench``."""
+    parts = path.relative_to(BUV).with_suffix("").parts
+    if parts[-1] == "__init__" and len(parts) > 1:
+        parts = parts[:-1]
+    return ".".join(parts)
+
+
+def _unit(module: str) -> str | None:
+    """The application unit of a dotted module (its longest prefix in FLOOR), None below it."""
+    parts = module.split(".")
+    for n in range(len(parts), 0, -1):
+        if ".".join(parts[:n]) in FLOOR:
+            return ".".join(parts[:n])
+    return None
+
+
+def _floor_violations(path: Path, module: str) -> list[str]:
+    """The imports of ``path`` (as the module ``module``) that FLOOR does not allow."""
+    unit = _unit(module)
+    allowed = FLOOR[unit] | {unit}
+    return [f"line {line}: buv.{dep}" for line, dep in _imported_modules(path)
+            if _unit(dep) is not None and _unit(dep) not in allowed]
 
 
 SOURCES = sorted(BUV.rglob("*.py"))
@@ -66,6 +130,8 @@ def test_modules_import_only_the_layers_below_them(path):
     layer = _layer(path)
     allowed = ALLOWED.get(layer, APPLICATION)
     if allowed is APPLICATION:
+        assert layer in FLOOR or _unit(_module(path)) is not None, \
+            f"buv.{layer} is neither a lower layer nor a unit of the application floor (FLOOR)"
         return
     allowed = allowed | {layer} | (set() if layer in FOUNDATION else FOUNDATION)
     bad = [f"line {line}: buv.{dep}" for line, dep in _imports(path) if dep not in allowed]
@@ -78,6 +144,43 @@ def test_the_layering_check_catches_a_forbidden_import(tmp_path):
     src.write_text("def f():\n    from buv.algorithms import Learner\n")
     deps = {dep for _, dep in _imports(src)}
     assert deps == {"algorithms"} and "algorithms" not in ALLOWED[_layer(fake)]
+
+
+APP_SOURCES = [p for p in SOURCES if _unit(_module(p)) is not None]
+
+
+@pytest.mark.parametrize("path", APP_SOURCES, ids=lambda p: str(p.relative_to(BUV)))
+def test_the_application_floor_imports_only_downwards(path):
+    module = _module(path)
+    bad = _floor_violations(path, module)
+    assert not bad, (f"buv.{module} (unit {_unit(module)}) may import only "
+                     f"{sorted(FLOOR[_unit(module)])} of the application floor; it imports {bad}")
+
+
+def test_the_application_floor_has_no_cycle():
+    """Kahn's algorithm over FLOOR: every unit leaves, so no unit can reach itself."""
+    deps = {unit: set(allowed) for unit, allowed in FLOOR.items()}
+    assert all(d in FLOOR for allowed in deps.values() for d in allowed)
+    while deps:
+        ready = [unit for unit, d in deps.items() if not d]
+        assert ready, f"a cycle among {sorted(deps)}"
+        for unit in ready:
+            del deps[unit]
+        for d in deps.values():
+            d.difference_update(ready)
+
+
+@pytest.mark.parametrize(("module", "source"), [
+    ("experiments.studies", "from buv.eval import json_safe\n"),  # the loop this floor broke
+    ("report.runs", "def f():\n    from buv.experiments.studies import report_study\n"),
+    ("training.collect", "import buv.train\n"),
+    ("config", "from buv.training.collect import WarmupPolicy\n"),
+    ("experiments.scenarios", "from buv import eval\n"),
+])
+def test_the_floor_check_catches_a_back_import(tmp_path, module, source):
+    src = tmp_path / "_probe.py"
+    src.write_text(source)
+    assert _floor_violations(src, module)
 
 
 def _string_constants(tree: ast.AST) -> list[tuple[int, str]]:

@@ -14,9 +14,11 @@ from pathlib import Path
 
 import pytest
 
+import buv.conf
 from buv.algorithms import ALGORITHMS
 
 ROOT = Path(__file__).resolve().parents[1]
+CONF = Path(buv.conf.__file__).parent
 SCRIPTS = {"buv-train": "buv.cli:train", "buv-eval": "buv.cli:evaluate",
            "buv-report": "buv.cli:report", "buv-export": "buv.cli:export"}
 EVAL_ONLY_GROUPS = ("eval", "fig7_algo", "table2_method")
@@ -81,14 +83,14 @@ def test_train_help_is_short_lists_every_training_group_and_no_evaluation_group(
     assert len(text.splitlines()) < 45
     assert "buv/config.py" in text  # where the keys are documented
     lines = {line.split("=")[0].strip(): line for line in text.splitlines() if "=" in line}
-    groups = sorted(p.name for p in (ROOT / "conf").iterdir()
+    groups = sorted(p.name for p in CONF.iterdir()
                     if p.is_dir() and p.name != "hydra" and p.name not in EVAL_ONLY_GROUPS)
     for group in groups:
-        assert group in lines, f"add group {group!r} to conf/hydra/help/train.yaml"
-        for option in sorted(p.stem for p in (ROOT / "conf" / group).glob("*.yaml")):
+        assert group in lines, f"add group {group!r} to buv/conf/hydra/help/train.yaml"
+        for option in sorted(p.stem for p in (CONF / group).glob("*.yaml")):
             if not (group == "experiment" and option.startswith("method")):
                 assert option in lines[group], \
-                    f"add {group}={option} to conf/hydra/help/train.yaml"
+                    f"add {group}={option} to buv/conf/hydra/help/train.yaml"
     for group in EVAL_ONLY_GROUPS:
         assert group not in lines
 

@@ -1,4 +1,4 @@
-"""The typed training config: Hydra composition of conf/, the schema's checks, the presets."""
+"""The typed training config: Hydra composition of buv/conf/, the schema's checks, the presets."""
 
 from __future__ import annotations
 
@@ -6,15 +6,16 @@ from pathlib import Path
 
 import pytest
 import yaml
-from hydra import compose, initialize_config_dir
+from hydra import compose, initialize_config_module
 from hydra.errors import ConfigCompositionException, MissingConfigException
 from omegaconf import OmegaConf
 
+import buv.conf
 from buv.algorithms import ALGORITHMS, DEFAULT
 from buv.config import ConfigError, TrainConfig, load_config, to_container
 from buv.sim.params import SimConfig
 
-CONF = Path(__file__).resolve().parents[1] / "conf"
+CONF = Path(buv.conf.__file__).parent  # the YAML shipped inside the package
 
 GROUPS = {
     "algo": list(ALGORITHMS),  # one YAML per registry entry
@@ -32,7 +33,7 @@ GROUPS = {
 
 
 def composed(*overrides: str) -> TrainConfig:
-    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+    with initialize_config_module(config_module="buv.conf", version_base="1.3"):
         return load_config(compose(config_name="config", overrides=list(overrides)))
 
 

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from hydra import compose, initialize_config_dir
+from hydra import compose, initialize_config_module
 
 import buv.config  # noqa: F401  (registers the schema Hydra composes against)
 from buv.config import load_config
@@ -36,7 +36,7 @@ def sweep(*overrides: str, cwd: Path = ROOT, python: str = sys.executable,
 
 
 def compose_train(*overrides: str):
-    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+    with initialize_config_module(config_module="buv.conf", version_base="1.3"):
         return compose("config", overrides=list(overrides), return_hydra_config=True)
 
 

@@ -1,4 +1,4 @@
-"""The PID supervisor of eq. 17 (buv.control.pid) and its tuner's evaluation (buv.control.tune)."""
+"""The PID supervisor of eq. 17 (buv.control.pid) and its tuner's evaluation (buv.experiments.tune_pid)."""
 
 import math
 
@@ -13,9 +13,9 @@ from torchrl.envs.utils import check_env_specs, step_mdp  # noqa: E402
 
 from buv.config import load_config  # noqa: E402
 from buv.control import PIDConfig, PIDSupervisor  # noqa: E402
-from buv.control.tune import evaluate, quantize  # noqa: E402
 from buv.envs.task import StartConfig, TaskConfig  # noqa: E402
 from buv.envs.tracking import BUVTrackingEnv  # noqa: E402
+from buv.experiments.tune_pid import evaluate, quantize  # noqa: E402
 
 DT = 0.25
 PAPER_STARTS = [(300, 200), (300, -200), (800, 200), (800, -200)]

@@ -1,4 +1,4 @@
-"""The paper-experiment presets of ``conf/experiment/`` (table2, fig7, table3, section7): each
+"""The paper-experiment presets of ``buv/conf/experiment/`` (table2, fig7, table3, section7): each
 composes through Hydra's compose API, sets what its experiment needs, and the sweeps carry their
 grid in ``hydra.sweeper.params``. Composition only, no training."""
 
@@ -7,12 +7,13 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from hydra import compose, initialize_config_dir
+from hydra import compose, initialize_config_module
 from omegaconf import OmegaConf
 
+import buv.conf
 from buv.config import TrainConfig, load_config
 
-CONF = Path(__file__).resolve().parents[1] / "conf"
+CONF = Path(buv.conf.__file__).parent  # the YAML shipped inside the package
 METHODS = {  # Table I: (prioritized replay, exploration noise, periodic targets, supervision)
     "method1": (False, False, False, False),
     "method2": (True, True, False, False),
@@ -23,7 +24,7 @@ METHODS = {  # Table I: (prioritized replay, exploration noise, periodic targets
 
 
 def _compose(*overrides: str, hydra: bool = False):
-    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+    with initialize_config_module(config_module="buv.conf", version_base="1.3"):
         return compose(config_name="config", overrides=list(overrides), return_hydra_config=hydra)
 
 

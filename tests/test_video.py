@@ -1,4 +1,4 @@
-"""``buv.video``: controllers side by side, one frame per control step until each episode ends,
+"""``buv.experiments.video``: controllers side by side, one frame per control step until each episode ends,
 written as MP4 (imageio-ffmpeg) or, without it, a GIF."""
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ import torch
 
 import buv
 from buv.envs.factory import env_config
-from buv.video import condition_video, side_by_side
+from buv.experiments.video import condition_video, side_by_side
 
 
 def trajectories(max_steps: int, steps: int = 8):

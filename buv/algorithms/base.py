@@ -2,7 +2,7 @@
 
 An algorithm is one module of ``buv.algorithms.registry`` that defines ``ALGORITHM``, an
 ``Algorithm`` entry (BenchMARL's pattern: a config dataclass plus what the trainer needs to know),
-and one YAML in ``conf/algo/``. The ``Learner`` and the model factory read the entry and never
+and one YAML in ``buv/conf/algo/``. The ``Learner`` and the model factory read the entry and never
 branch on an algorithm's name:
 
 - ``config``: the algorithm's config dataclass, a subclass of ``AlgoConfig`` (the shared fields);
@@ -49,7 +49,7 @@ STEPS_KEY = ("next", "steps_to_next_obs")
 class AlgoConfig:
     """What every actor-critic algorithm has (Hydra: ``algo.*``); each algorithm's config adds its
     own knobs. The defaults are the fast configuration seen to learn on this plant, not the paper's
-    preset (gamma 0.9, batch 32), which ``conf/experiment/paper.yaml`` carries."""
+    preset (gamma 0.9, batch 32), which ``buv/conf/experiment/paper.yaml`` carries."""
 
     name: str = ""  # the registry entry; each algorithm's config sets it (select with algo=<name>)
     gamma: float = 0.95  # gamma, eqs. 8 and 14: discount per control step (paper: 0.9)

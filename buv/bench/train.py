@@ -1,7 +1,7 @@
 """``python -m buv.bench train``: where a gradient update's time goes, per algorithm, in one run.
 
 For every algorithm of the registry (``buv.algorithms.ALGORITHMS``), on ``make train``'s own
-configuration (``conf/config.yaml`` with ``algo=<name>``), the rows measure:
+configuration (``buv/conf/config.yaml`` with ``algo=<name>``), the rows measure:
 
 - ``floor``: the plain-torch update of that algorithm (``buv.bench.floor``) on the same nets,
   batch, optimizers and target periods -- what an update costs with nothing around it;
@@ -27,19 +27,18 @@ from pathlib import Path
 import torch
 from tensordict import TensorDict
 
-CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
-
 
 def train_config(algo: str | None, overrides: list[str] = ()):
     """``make train``'s config for ``algo`` (None: its default algorithm), composed by Hydra from
-    ``conf/``, plus ``overrides``."""
-    from hydra import compose, initialize_config_dir
+    ``buv/conf/``, plus ``overrides``."""
+    from hydra import compose, initialize_config_module
     from hydra.core.global_hydra import GlobalHydra
 
+    from buv.conf import CONFIG_MODULE
     from buv.config import load_config
 
     GlobalHydra.instance().clear()
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+    with initialize_config_module(config_module=CONFIG_MODULE, version_base="1.3"):
         algo_override = [] if algo is None else [f"algo={algo}"]
         cfg = compose(config_name="config", overrides=[*algo_override, *overrides])
     return load_config(cfg)

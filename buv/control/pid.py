@@ -60,7 +60,7 @@ class PIDConfig:
 
     Errors: ``dpsi`` in rad (the target's bearing), ``dx`` in m (``x_o - x_c``); outputs are fin
     frequencies (dimensionless, in [-1, 1] after clipping). Defaults: the grid-search winner of
-    ``python -m buv.control.tune`` on the default plant (see docs/model.md, "PID supervisor tuning").
+    ``python -m buv.experiments.tune_pid`` on the default plant (see docs/model.md, "PID supervisor tuning").
 
     Gains, weights and integral limits must be finite (the limits may be ``inf`` = no clamp) and
     non-negative: the sign convention is fixed by the controller (positive gains steer towards the

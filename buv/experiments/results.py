@@ -37,7 +37,6 @@ log = logging.getLogger("buv.results")
 
 COPIED = ("metrics.csv", ".hydra/config.yaml", ".hydra/overrides.yaml")
 IGNORED_KEYS = ("hydra", "logger", "num_threads", "device", "resume")  # not what is trained
-CONF = Path(__file__).resolve().parents[2] / "conf"
 
 
 class ResultsError(ValueError):
@@ -107,13 +106,14 @@ def _first_difference(a, b, path: str = "") -> str | None:
 def check_relabel(run: Path, overrides: list[str]) -> list[str]:
     """The run's overrides under ``overrides`` (its ``seed=`` kept), after checking that they
     compose to the run's resolved config."""
-    from hydra import compose, initialize_config_dir
+    from hydra import compose, initialize_config_module
 
     import buv.config  # noqa: F401  (registers the structured schemas the defaults name)
+    from buv.conf import CONFIG_MODULE
 
     seed = [o for o in _overrides(run) if o.startswith("seed=")]
     new = [*overrides, *seed]
-    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+    with initialize_config_module(config_module=CONFIG_MODULE, version_base="1.3"):
         composed = compose(config_name="config", overrides=new)
     mine = _resolved(yaml.safe_load((run / ".hydra" / "config.yaml").read_text()))
     theirs = _resolved(composed)

@@ -50,13 +50,13 @@ import pandas as pd
 import torch
 
 from buv import evaluation
-from buv.eval import episode_rows, json_safe, write_csv
 from buv.experiments.controllers import (
     CheckpointLoadError,
     Controller,
     expand_checkpoints,
     load_checkpoint_controller,
 )
+from buv.experiments.outputs import episode_rows, json_safe, write_csv
 from buv.experiments.scenarios import get_scenario
 from buv.seeding import RunSeeds
 

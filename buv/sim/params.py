@@ -2,7 +2,7 @@
 
 The paper publishes no plant model; these defaults are sourced estimates in Fossen's 3-DOF
 maneuvering form. ``docs/model.md`` gives each value's basis and what the simulator measures with
-it. ``conf/sim/default.yaml`` mirrors these
+it. ``buv/conf/sim/default.yaml`` mirrors these
 defaults for Hydra; a test keeps the two equal.
 """
 

@@ -16,8 +16,6 @@ from torchrl.envs import EnvBase
 from buv.control import PIDSupervisor
 from buv.envs import EnvConfig, make_env
 
-INIT_POLICIES = ("random", "pid")
-
 
 def make_train_env(num_envs: int, env_cfg: EnvConfig, pid: PIDSupervisor | None, device="cpu",
                    seed: int | None = None) -> EnvBase:

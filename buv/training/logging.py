@@ -23,9 +23,6 @@ from tqdm.contrib.logging import logging_redirect_tqdm
 
 from buv.evaluation import outcome
 
-LOGGER_BACKENDS = ("wandb", "csv", "tensorboard", "none")
-WANDB_MODES = ("offline", "online", "disabled")
-
 
 def run_name(prefix: str, config: Mapping, run_dir: str | os.PathLike) -> str:
     """``<prefix>-<digest>``, the digest of the config (less the logger and resume keys) and the

@@ -1,6 +1,6 @@
 """The algorithm registry: every module of this package defines one ``ALGORITHM`` entry
 (``buv.algorithms.base.Algorithm``) and is found here by name, so that a new algorithm is one
-module here plus one YAML in ``conf/algo/``.
+module here plus one YAML in ``buv/conf/algo/``.
 
 ``ALGORITHMS`` maps each name to its entry, in a stable order (``DEFAULT`` first, then
 alphabetical).

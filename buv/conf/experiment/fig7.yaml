@@ -1,7 +1,7 @@
 # @package _global_
 # Fig. 7: DDPG, TD3 and SAC, each with and without PID supervision (eqs. 17-18), over seeds. The
 # other tricks are the default's (prioritized replay, periodic target updates); DDPG and TD3 explore
-# with eq. 20's noise, SAC through its own sampling (conf/fig7_algo/). A sweep:
+# with eq. 20's noise, SAC through its own sampling (buv/conf/fig7_algo/). A sweep:
 #   python -m buv.train -m experiment=fig7                       # 3 x 2 x 3 seeds = 18 runs
 #   python -m buv.train -m experiment=fig7 seed=0,1 total_frames=60000   # command line wins
 #   python -m buv.report runs/multirun/<date>/<time>             # curves, frames to 90%, speed-up
@@ -14,7 +14,7 @@ defaults:
   - override /logger: csv   # a sweep of many runs: no wandb folders
 
 replay:
-  n_steps: 1   # eq. 14's one-step TD target, as the paper (conf/config.yaml's default is 3)
+  n_steps: 1   # eq. 14's one-step TD target, as the paper (buv/conf/config.yaml's default is 3)
 
 hydra:
   sweeper:

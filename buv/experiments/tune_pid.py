@@ -1,6 +1,6 @@
 """Grid search of the PID supervisor's gains on the static target from the paper's four starts.
 
-    python -m buv.control.tune [--chunk 16384] [--top 10] [--threads 1]
+    python -m buv.experiments.tune_pid [--chunk 16384] [--top 10] [--threads 1]
 
 Every candidate gain set drives four vehicles (one per paper start: (300, +-200) and (800, +-200) mm,
 heading pi, target at the origin) and all candidates run together as one big batch of

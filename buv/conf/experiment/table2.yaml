@@ -1,5 +1,5 @@
 # @package _global_
-# Table I / Table II (and Fig. 6): the five training methods (conf/experiment/method1..5.yaml,
+# Table I / Table II (and Fig. 6): the five training methods (buv/conf/experiment/method1..5.yaml,
 # which switch prioritized replay, exploration noise, periodic targets and PID supervision), over
 # seeds, all with DDPG. A sweep:
 #   python -m buv.train -m experiment=table2                      # 5 methods x 3 seeds = 15 runs

@@ -14,7 +14,7 @@ defaults:
   - logger: wandb         # wandb (offline) | csv | tensorboard | none
   - sim: default          # the plant (-> env.sim)
   - experiment: null      # method1 .. method5 (Table I), paper, table2 / fig7 (sweeps), table3, section7
-  - override hydra/help: train    # buv-train --help: conf/hydra/help/train.yaml
+  - override hydra/help: train    # buv-train --help: buv/conf/hydra/help/train.yaml
   - override hydra/launcher: local  # sweeps: local (joblib, 2 at once) | basic | submitit_local | slurm | ray
 
 # torch threads, set first: the CPUs a Slurm job gets, else 1 (more on a busy 2-core box: MKL ~1000x slower)

@@ -17,7 +17,7 @@ algo:
   batch_size: 32
 replay:
   size: 10000
-  n_steps: 1   # eq. 14's one-step TD target (conf/config.yaml's default is 3)
+  n_steps: 1   # eq. 14's one-step TD target (buv/conf/config.yaml's default is 3)
 collector:
   frames_per_batch: 1    # Algorithm 1: collect one step, then update (inside the step loop)
   utd_ratio: 1.0         # one gradient step per control step

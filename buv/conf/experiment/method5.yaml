@@ -8,4 +8,4 @@ defaults:
   - override /supervision: pid
 
 replay:
-  n_steps: 1   # eq. 14's one-step TD target, as the paper (conf/config.yaml's default is 3)
+  n_steps: 1   # eq. 14's one-step TD target, as the paper (buv/conf/config.yaml's default is 3)

@@ -1,6 +1,6 @@
 # The default launcher: a sweep (-m) runs its jobs in parallel on this machine (joblib, 2 at a
 # time, one torch thread each). Others: hydra/launcher=basic (one after another, in this process),
-# submitit_local (a subprocess per job), slurm (a cluster: conf/hydra/launcher/slurm.yaml), ray
+# submitit_local (a subprocess per job), slurm (a cluster: buv/conf/hydra/launcher/slurm.yaml), ray
 # (the [ray] extra).
 defaults:
   - joblib

@@ -8,7 +8,7 @@ defaults:
 
 partition: null        # null: the cluster's default partition
 timeout_min: 60        # [min] wall time per job; the default run takes ~5-10 min on 2 cores
-cpus_per_task: 2       # -> torch threads: num_threads follows SLURM_CPUS_PER_TASK (conf/config.yaml)
+cpus_per_task: 2       # -> torch threads: num_threads follows SLURM_CPUS_PER_TASK (buv/conf/config.yaml)
 mem_gb: 4              # the default run's replay buffer and simulator need < 2 GB
 tasks_per_node: 1
 nodes: 1

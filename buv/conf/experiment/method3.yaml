@@ -17,4 +17,4 @@ target_update:
   fa: 10   # FA, eq. 19 [actor updates]: target actor time constant FA/tau = 2,000 updates
   fq: 1    # FQ, eq. 19 [critic updates]: the critic's target as in method 1 (1/tau = 200)
 replay:
-  n_steps: 1   # eq. 14's one-step TD target, as the paper (conf/config.yaml's default is 3)
+  n_steps: 1   # eq. 14's one-step TD target, as the paper (buv/conf/config.yaml's default is 3)

@@ -23,7 +23,7 @@ template: |-
     logger=wandb | csv | tensorboard | none  where metrics go (wandb offline); metrics.csv always
     sim=default                              the plant's parameters (-> env.sim, buv/sim/params.py)
     experiment=method1..method5 | paper | table2 | fig7 | table3 | section7
-                                             the paper's presets (conf/experiment/, docs/experiments.md)
+                                             the paper's presets (buv/conf/experiment/, docs/experiments.md)
     hydra/launcher=local | basic | joblib | submitit_local | slurm | ray     where a sweep's jobs run
     hydra/sweeper=basic | lr_search          grid sweep, or an Optuna search (the [optuna] extra)
 

@@ -4,7 +4,7 @@
 # without disturbance, and shows that this policy also tracks moving targets and rides out pushes;
 # so this preset is the default training, pinned: DDPG + PID supervision + prioritized replay +
 # eq. 20's noise + periodic targets, static target, no disturbance. The moving targets, the pushes
-# and the Gompertz shaping (eq. 21) are the evaluation's (conf/eval/section7.yaml).
+# and the Gompertz shaping (eq. 21) are the evaluation's (buv/conf/eval/section7.yaml).
 #   python -m buv.train experiment=section7
 #   python -m buv.eval eval=section7 checkpoint=runs/<date>/<time>
 # To train for the harder scenarios instead: experiment=section7 task=random_walk disturbance=push.
@@ -18,4 +18,4 @@ defaults:
   - override /disturbance: none
 
 replay:
-  n_steps: 1   # eq. 14's one-step TD target, as the paper (conf/config.yaml's default is 3)
+  n_steps: 1   # eq. 14's one-step TD target, as the paper (buv/conf/config.yaml's default is 3)

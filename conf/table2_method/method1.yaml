@@ -1,4 +1,0 @@
-# @package _global_
-# Table II arm: Table I's method 1 (conf/experiment/method1.yaml), selectable inside a sweep.
-defaults:
-  - /experiment/method1

@@ -1,4 +1,0 @@
-# @package _global_
-# Table II arm: Table I's method 2 (conf/experiment/method2.yaml), selectable inside a sweep.
-defaults:
-  - /experiment/method2

@@ -1,4 +1,0 @@
-# @package _global_
-# Table II arm: Table I's method 3 (conf/experiment/method3.yaml), selectable inside a sweep.
-defaults:
-  - /experiment/method3

@@ -1,4 +1,0 @@
-# @package _global_
-# Table II arm: Table I's method 4 (conf/experiment/method4.yaml), selectable inside a sweep.
-defaults:
-  - /experiment/method4

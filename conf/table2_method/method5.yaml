@@ -1,4 +1,0 @@
-# @package _global_
-# Table II arm: Table I's method 5 (conf/experiment/method5.yaml), selectable inside a sweep.
-defaults:
-  - /experiment/method5
