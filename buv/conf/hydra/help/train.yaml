@@ -24,7 +24,7 @@ template: |-
     sim=default                              the plant's parameters (-> env.sim, buv/sim/params.py)
     experiment=method1..method5 | paper | table2 | fig7 | table3 | section7 | robust
                                              the paper's presets, and robust: one policy for every
-                                             scenario (conf/experiment/, docs/experiments.md)
+                                             scenario (buv/conf/experiment/, docs/experiments.md)
     hydra/launcher=local | basic | joblib | submitit_local | slurm | ray     where a sweep's jobs run
     hydra/sweeper=basic | lr_search          grid sweep, or an Optuna search (the [optuna] extra)
 
