@@ -1,16 +1,17 @@
 # @package _global_
 # One policy for every scenario of Section VII and Table III (ours; the paper trains on a static
 # target only, docs/results.md, Section VII): make train's default (DDPG + PID supervision +
-# prioritized replay + 3-step returns + periodic targets) trained on a distribution of what the
-# evaluation faces, with an observation that can perceive motion.
+# prioritized replay + 3-step returns + periodic targets) trained on a distribution of target
+# motions, with an observation that can perceive motion.
 #   python -m buv.train experiment=robust seed=0
 #   python -m buv.eval checkpoint=runs/<date>/<time> controller=both scenarios=all
-# Chosen from the levers measured on 3 seeds in docs/performance.md ("A policy for every scenario");
-# best.pt is chosen on validation episodes drawn from this training distribution, never on the
-# evaluation's scenarios or test starts.
+# Chosen from the levers measured in docs/performance.md ("A policy for every scenario"), on the
+# training validation stream and a validation evaluation (eval seed 1), never on the reported test
+# starts: the history is what lets it track a moving target; training disturbances
+# (disturbance=mixed) cost more than they bought at this budget, so they are not in the preset.
+# best.pt is chosen on validation episodes drawn from this training distribution.
 defaults:
   - override /task: mixture       # per episode: static, line or random walk, 0.01-0.05 m/s
-  - override /disturbance: mixed  # per episode: each disturbance in 1/4 of episodes, 0.25-1 x its size
 
 env:
   observation:
