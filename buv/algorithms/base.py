@@ -178,6 +178,15 @@ def loss_action_spec(action_spec: TensorSpec | None):
     return None if action_spec is None else unbatched_action_spec(action_spec)
 
 
+def entropy_loss_kwargs(cfg: EntropyConfig, action_spec: TensorSpec | None) -> dict:
+    """The arguments TorchRL's maximum-entropy losses (``SACLoss``, ``CrossQLoss``, ``REDQLoss``)
+    take from the shared ``EntropyConfig``: the critic ensemble, the critic loss, the temperature
+    and the per-vehicle action spec."""
+    return {"num_qvalue_nets": cfg.num_qvalue_nets, "loss_function": cfg.loss_function,
+            "alpha_init": cfg.alpha_init, "fixed_alpha": cfg.fixed_alpha,
+            "target_entropy": cfg.target_entropy_arg, "action_spec": loss_action_spec(action_spec)}
+
+
 def entropy_terms(loss: LossModule, batch: TensorDictBase, update_actor: bool = True) -> LossTerms:
     """The terms of a maximum-entropy loss whose ``forward`` returns ``loss_qvalue``,
     ``loss_actor``, ``loss_alpha``, ``alpha``, ``entropy`` and writes ``|delta|`` to
@@ -199,5 +208,6 @@ def entropy_groups(cfg: EntropyConfig, loss: LossModule) -> dict[str, OptimizerG
 
 
 __all__ = ["ACTOR", "CRITIC", "LOSS_FUNCTIONS", "AlgoConfig", "Algorithm", "EntropyConfig",
-           "LossTerms", "OptimizerGroup", "entropy_groups", "entropy_terms", "loss_action_spec",
+           "LossTerms", "OptimizerGroup", "entropy_groups", "entropy_loss_kwargs", "entropy_terms",
+           "loss_action_spec",
            "params_of"]

@@ -3,7 +3,7 @@
 # sized to finish in under 10 minutes on 2 CPU cores. Schema and per-key docs: buv/config.py.
 defaults:
   - train_schema          # buv.config.TrainConfig: types every key below
-  - algo: ddpg            # ddpg | td3 | sac | redq | crossq (buv.algorithms.registry)
+  - algo: ddpg            # any module of buv.algorithms.registry (buv-train --help lists them)
   - _self_                # after algo: each algo option brings its schema's defaults
   - supervision: pid      # pid | none
   - replay: prioritized   # prioritized | uniform

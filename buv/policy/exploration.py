@@ -8,8 +8,10 @@ schedule is part of the module's ``state_dict`` (with the noise generator's stat
 
 The paper's numbers (0.999 per t, floor 0.01) are for its 600-step epochs and leave ``t``'s unit
 open; our defaults count *frames* (vehicle control steps, summed over the batch of vehicles) and
-are chosen for a ~5-minute CPU run at ~1,000 frames/s (16 vehicles, ~65 vector steps/s):
-decay 0.99999 per frame brings 0.3 to the 0.1 floor after ln(3)/1e-5 ~ 110,000 frames (~2 min).
+are set against the default budget (``total_frames``, 180,000 frames): decay 0.99999 per frame
+brings 0.3 to the 0.1 floor after ln(3)/1e-5 ~ 110,000 frames, about 60% into the run, so that
+the policy explores at the floor for the rest of it. What a frame costs in wall time is measured
+in docs/performance.md ("Training"), not here.
 """
 
 from __future__ import annotations

@@ -11,8 +11,9 @@ imitated (``aux_weight``, our extension, see ``buv.algorithms.learner``).
 Decay: the paper's 0.999 per t leaves t's unit open. Our default counts frames (vehicle control
 steps summed over the vehicles) with decay 0.99997: PRO_t halves every ln(2)/3e-5 ~ 23,000 frames
 (~1,450 vector steps of 16 vehicles, the halving period of this project's first prototype, which
-learned) and crosses the 0.01 floor after ~150,000 frames, i.e. about half-way into a ~5-minute
-CPU run at ~1,000 frames/s.
+learned) and crosses the 0.01 floor after ~150,000 frames, inside the default budget
+(``total_frames``, 180,000 frames), so that the run's last part collects with the actor alone.
+What a frame costs in wall time is measured in docs/performance.md ("Training"), not here.
 """
 
 from __future__ import annotations

@@ -17,8 +17,8 @@ from buv.algorithms.base import (
     Algorithm,
     EntropyConfig,
     entropy_groups,
+    entropy_loss_kwargs,
     entropy_terms,
-    loss_action_spec,
 )
 
 
@@ -30,10 +30,7 @@ class CrossQConfig(EntropyConfig):
 
 
 def build_loss(cfg: CrossQConfig, actor, critic, action_spec) -> CrossQLoss:
-    return CrossQLoss(actor, critic, num_qvalue_nets=cfg.num_qvalue_nets,
-                      loss_function=cfg.loss_function, alpha_init=cfg.alpha_init,
-                      fixed_alpha=cfg.fixed_alpha, target_entropy=cfg.target_entropy_arg,
-                      action_spec=loss_action_spec(action_spec))
+    return CrossQLoss(actor, critic, **entropy_loss_kwargs(cfg, action_spec))
 
 
 ALGORITHM = Algorithm("crossq", CrossQConfig, build_loss, entropy_terms, entropy_groups,

@@ -21,7 +21,7 @@ from buv.algorithms.base import (
     EntropyConfig,
     LossTerms,
     entropy_groups,
-    loss_action_spec,
+    entropy_loss_kwargs,
 )
 from buv.validation import integer, join, number, positive
 
@@ -44,11 +44,9 @@ class REDQConfig(EntropyConfig):
 
 
 def build_loss(cfg: REDQConfig, actor, critic, action_spec) -> REDQLoss:
-    loss = REDQLoss(actor, critic, num_qvalue_nets=cfg.num_qvalue_nets,
-                    sub_sample_len=cfg.sub_sample_len, loss_function=cfg.loss_function,
-                    alpha_init=cfg.alpha_init, min_alpha=cfg.min_alpha, max_alpha=cfg.max_alpha,
-                    fixed_alpha=cfg.fixed_alpha, target_entropy=cfg.target_entropy_arg,
-                    action_spec=loss_action_spec(action_spec), delay_qvalue=True)
+    loss = REDQLoss(actor, critic, **entropy_loss_kwargs(cfg, action_spec),
+                    sub_sample_len=cfg.sub_sample_len, min_alpha=cfg.min_alpha,
+                    max_alpha=cfg.max_alpha, delay_qvalue=True)
     loss.target_entropy  # noqa: B018 -- registers its lazy buffer now, so that a fresh loss
     return loss  # loads the state_dict of a trained one
 

@@ -12,8 +12,8 @@ from buv.algorithms.base import (
     Algorithm,
     EntropyConfig,
     entropy_groups,
+    entropy_loss_kwargs,
     entropy_terms,
-    loss_action_spec,
 )
 
 
@@ -25,10 +25,7 @@ class SACConfig(EntropyConfig):
 
 
 def build_loss(cfg: SACConfig, actor, critic, action_spec) -> SACLoss:
-    return SACLoss(actor, critic, num_qvalue_nets=cfg.num_qvalue_nets,
-                   loss_function=cfg.loss_function, alpha_init=cfg.alpha_init,
-                   fixed_alpha=cfg.fixed_alpha, target_entropy=cfg.target_entropy_arg,
-                   action_spec=loss_action_spec(action_spec), delay_qvalue=True)
+    return SACLoss(actor, critic, **entropy_loss_kwargs(cfg, action_spec), delay_qvalue=True)
 
 
 ALGORITHM = Algorithm("sac", SACConfig, build_loss, entropy_terms, entropy_groups,

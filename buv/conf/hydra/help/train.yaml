@@ -1,19 +1,20 @@
 # buv-train --help (python -m buv.train --help): the groups, one line each, and where the keys are
-# documented. Hydra's own flags: --hydra-help. The evaluation-only groups (eval, fig7_algo,
+# documented (the algorithms: the registry's, by the resolver buv.algorithms of buv.config).
+# Hydra's own flags: --hydra-help. The evaluation-only groups (eval, fig7_algo,
 # table2_method) belong to buv-eval and the experiment sweeps, not here.
 app_name: buv-train
 header: ""
 footer: ""
 template: |-
-  buv-train: train a tracking policy for the BUV (Algorithm 1: DDPG / TD3 / SAC, PID supervision,
-  prioritized replay), configured by Hydra. Same as python -m buv.train.
+  buv-train: train a tracking policy for the BUV (Algorithm 1 with any algorithm of the registry,
+  PID supervision, prioritized replay), configured by Hydra. Same as python -m buv.train.
 
     buv-train [group=option ...] [key=value ...]       one run   -> runs/<date>/<time>/
     buv-train -m algo=ddpg,td3 seed=0,1                a sweep   -> runs/multirun/<date>/<time>/<job>/
     buv-train resume=runs/<date>/<time>                continue a stopped run in its run dir
 
   Groups (group=option; the default first):
-    algo=ddpg | td3 | sac | redq | crossq    the learner and its hyper-parameters (buv/algorithms/registry/)
+    algo=${buv.algorithms:}the learner and its hyper-parameters (buv/algorithms/registry/)
     supervision=pid | none                   the PID supervisor mixed in at a decaying rate, eqs. 17-19
     replay=prioritized | uniform             the replay buffer (buv/replay.py)
     exploration=decay | none                 Gaussian action noise, decaying per episode (eq. 20)
