@@ -46,7 +46,7 @@ class ReplayConfig:
     alpha: float = 0.6  # PER exponent: P(i) ~ (e_i + eps)^alpha; 0 = uniform (Schaul et al.)
     beta: float = 0.4  # PER importance-sampling exponent: w_i ~ (N P(i))^-beta; 1 = unbiased
     eps: float = 1e-6  # PER: added to e_i so that no transition has zero probability
-    n_steps: int = 1  # n of n-step returns stored in D (1 = eq. 14's one-step TD target; ours, not the paper's)
+    n_steps: int = 1  # n of n-step returns stored in D (1 = eq. 14's one-step TD target, the paper's; make train's 3: buv/conf/config.yaml). 1 here so that a config or checkpoint written before n-step returns existed reads as what it trained
 
     def validate(self, prefix: str = "replay") -> None:
         choice(join(prefix, "kind"), self.kind, REPLAY_KINDS)

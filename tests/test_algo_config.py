@@ -23,7 +23,7 @@ def test_defaults_are_valid_and_match_the_fast_configuration(algo):
     a, t = get_algorithm(algo).config(), TargetUpdateConfig()
     get_algorithm(algo).check(a)
     t.validate()
-    assert (a.name, a.gamma, a.actor_lr, a.critic_lr, a.batch_size) == (algo, 0.95, 1e-3, 1e-3,
+    assert (a.name, a.gamma, a.actor_lr, a.critic_lr, a.batch_size) == (algo, 0.98, 1e-3, 1e-3,
                                                                          128)
     assert (t.tau, t.fq, t.fa) == (0.005, 1, 2) and t.fq < t.fa  # eq. 19: FQ < FA
 

@@ -85,6 +85,16 @@ def test_supervision_none_warms_up_with_random_actions_and_needs_no_pid():
     assert cfg.needs_pid
 
 
+def test_make_train_is_the_dataclass_defaults_and_one_overlay():
+    """buv/conf/config.yaml picks the groups and adds one value of its own, make train's 3-step
+    returns: otherwise the default run is exactly the schema's defaults (load_config without
+    Hydra), so each default lives in one place."""
+    default = composed()
+    assert default.replay.n_steps == 3 and load_config({}).replay.n_steps == 1
+    assert to_container(default) == to_container(load_config({"replay": {"n_steps": 3}}))
+    assert default.algo.gamma == 0.98 and default.env.reward.lost_penalty == -50.0
+
+
 def test_paper_preset_has_the_papers_training_settings():
     cfg = composed("experiment=paper")
     assert cfg.total_frames == 2000 * 600 and cfg.env.task.max_steps == 600

@@ -13,7 +13,7 @@ import pytest
 import yaml
 from test_eval import ROOT, make_tiny_sweep
 
-from buv.experiments.results import ResultsError, collect, finished_runs, main
+from buv.experiments.results import ResultsError, check_relabel, collect, finished_runs, main
 from buv.report import ReportConfig, build_report
 from buv.report.stats import difference, logrank_p, permutation_p
 
@@ -143,6 +143,36 @@ def test_committed_report_is_recomputed_from_the_raw_results(exp: Path, tmp_path
     rel = exp.relative_to(ROOT)
     build_report(rel, ReportConfig(out_dir=tmp_path))
     assert (tmp_path / "report.md").read_text() == (exp / "report.md").read_text()
+
+
+def _committed_configs() -> dict[tuple[str, ...], list[Path]]:
+    """The committed runs by their overrides less the seed: one training configuration each."""
+    groups: dict[tuple[str, ...], list[Path]] = {}
+    for f in sorted(RESULTS.glob("*/*/.hydra/overrides.yaml")) if RESULTS.is_dir() else []:
+        seedless = tuple(str(o) for o in yaml.safe_load(f.read_text()) if not str(o).startswith("seed="))
+        groups.setdefault(seedless, []).append(f.parents[1])
+    return groups
+
+
+COMMITTED = _committed_configs()
+
+
+@pytest.mark.parametrize("overrides", list(COMMITTED), ids=" ".join)
+def test_every_committed_run_composes_from_its_overrides_to_the_config_it_trained(overrides):
+    """The presets and defaults as they are now still give each committed run the configuration
+    it was trained with (``--relabel``'s check, on one run of each configuration; its other seeds'
+    configs differ from it in the seed alone): a default moved or a preset trimmed cannot
+    silently change what docs/results/ reports on."""
+    first, *others = COMMITTED[overrides]
+    check_relabel(first, list(overrides))
+
+    def seedless(run: Path) -> dict:
+        cfg = yaml.safe_load((run / ".hydra" / "config.yaml").read_text())
+        cfg.pop("seed")
+        return cfg
+
+    for run in others:
+        assert seedless(run) == seedless(first), run
 
 
 def test_there_are_committed_results_to_recompute():

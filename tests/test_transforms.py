@@ -80,8 +80,8 @@ def test_reward_inside_tolerance_earns_r0_and_lost_pays_the_penalty():
     assert out["reward"].item() == pytest.approx(1.0 - 2.0 * 0.005, rel=1e-5)
     td = _raw([0.405, 0.0, 0.0], [0.0, 0.0, 0.0], terminated=True)
     out = TrackingReward(P_C, cfg)._step(td.clone(), td)
-    assert out["reward"].item() == pytest.approx(-20.0 - 2.0 * 0.005, rel=1e-5)
-    assert out["reward_lost"].item() == -20.0
+    assert out["reward"].item() == pytest.approx(-50.0 - 2.0 * 0.005, rel=1e-5)
+    assert out["reward_lost"].item() == -50.0
 
 
 def test_observation_is_eq5_scaled():

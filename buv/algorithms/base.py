@@ -52,7 +52,7 @@ class AlgoConfig:
     preset (gamma 0.9, batch 32), which ``buv/conf/experiment/paper.yaml`` carries."""
 
     name: str = ""  # the registry entry; each algorithm's config sets it (select with algo=<name>)
-    gamma: float = 0.95  # gamma, eqs. 8 and 14: discount per control step (paper: 0.9)
+    gamma: float = 0.98  # gamma, eqs. 8 and 14: discount per control step (paper: 0.9); a longer horizon than 0.95 values reaching tolerance sooner
     actor_lr: float = 1e-3  # alpha_theta, Algorithm 1: Adam learning rate of the actor
     critic_lr: float = 1e-3  # alpha_W, Algorithm 1 / eq. 15: Adam learning rate of the critic(s)
     batch_size: int = 128  # T, Algorithm 1: transitions per gradient step (paper: 32)

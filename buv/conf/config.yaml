@@ -17,23 +17,16 @@ defaults:
   - override hydra/help: train    # buv-train --help: buv/conf/hydra/help/train.yaml
   - override hydra/launcher: local  # sweeps: local (joblib, 2 at once) | basic | submitit_local | slurm | ray
 
+# Every key's default is its dataclass's, written once there (buv/config.py and the dataclasses it
+# reuses): this file picks the groups, takes the torch threads from Slurm, and adds make train's
+# one tuned value, below.
 # torch threads, set first: the CPUs a Slurm job gets, else 1 (more on a busy 2-core box: MKL ~1000x slower)
 num_threads: ${oc.decode:${oc.env:SLURM_CPUS_PER_TASK,1}}
-seed: 0
-total_frames: 180000 # [frames] = vehicle control steps; ~5-9 min on 2 busy CPU cores
-num_envs: 16         # vehicles simulated together
-device: cpu
 
-# Tuned for the default run (see buv/config.py for every key and its default):
-algo:
-  gamma: 0.98        # eq. 8; a longer horizon than 0.95 values reaching tolerance sooner
+# make train's tuning over the schema's defaults (which keep eq. 14's one-step target: a run
+# recorded before n-step returns existed has no replay.n_steps and must read as one-step):
 replay:
   n_steps: 3         # 3-step returns: the kept policy out-collects the PID (docs/performance.md, Levers)
-env:
-  reward:
-    lost_penalty: -50.0  # ~ -1/(1 - gamma): losing the target must not pay
-eval:
-  interval_frames: 5000  # K: evaluate the deterministic policy every K frames; best.pt kept
 
 hydra:
   run:

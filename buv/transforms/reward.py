@@ -22,7 +22,7 @@ class RewardConfig:
     rho1: float = 0.5  # rho_1 [1/rad]: weight of the heading error |dpsi|
     rho2: float = 2.0  # rho_2 [1/m]: weight of the position error ||dP||
     rho3: list[float] = field(default_factory=lambda: [1.0, 1.0])  # rho_3 = diag(u, r) [SI]: energy regulariser on v = [u, r_z]
-    lost_penalty: float = -20.0  # added once when the target is lost (termination); ~ -1/(1 - gamma) for gamma 0.95
+    lost_penalty: float = -50.0  # added once when the target is lost (termination); ~ -1/(1 - gamma) for the default gamma 0.98: losing the target must not pay
 
     def validate(self, prefix: str = "reward") -> None:
         number(join(prefix, "r0"), self.r0)

@@ -9,12 +9,10 @@
 # fig7_algo picks the algorithm together with its exploration (a sweep cannot make exploration
 # depend on algo); supervision=pid|none switches eq. 18's mixing.
 defaults:
+  - /one_step_target  # eq. 14's one-step TD target, as the paper
   - override /replay: prioritized
   - override /target_update: periodic
   - override /logger: csv   # a sweep of many runs: no wandb folders
-
-replay:
-  n_steps: 1   # eq. 14's one-step TD target, as the paper (buv/conf/config.yaml's default is 3)
 
 hydra:
   sweeper:

@@ -7,6 +7,7 @@
 # which is the asynchrony eq. 19 names ("FQ < FA"), while the critic's target keeps method 1's
 # time constant so that only the asynchrony differs.
 defaults:
+  - /one_step_target  # eq. 14's one-step TD target, as the paper
   - override /algo: ddpg
   - override /replay: uniform
   - override /exploration: none
@@ -16,5 +17,3 @@ defaults:
 target_update:
   fa: 10   # FA, eq. 19 [actor updates]: target actor time constant FA/tau = 2,000 updates
   fq: 1    # FQ, eq. 19 [critic updates]: the critic's target as in method 1 (1/tau = 200)
-replay:
-  n_steps: 1   # eq. 14's one-step TD target, as the paper (buv/conf/config.yaml's default is 3)

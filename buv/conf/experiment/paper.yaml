@@ -8,16 +8,16 @@
 # epochs; the first 4,096 are the warm-up's), so from then on the actor acts alone and the noise
 # is at its 0.01 floor; the supervision shapes the first 0.4% of training. Slow on a CPU (~1.2M
 # updates, each its own collector call); the default config is the fast one.
+defaults:
+  - /one_step_target  # eq. 14's one-step TD target, as the paper
+
 num_envs: 1
 total_frames: 1200000   # 2000 epochs x 600 steps
 algo:
   gamma: 0.9
-  actor_lr: 1.0e-3
-  critic_lr: 1.0e-3
-  batch_size: 32
+  batch_size: 32         # (lr 1e-3 for both nets: the default)
 replay:
   size: 10000
-  n_steps: 1   # eq. 14's one-step TD target (buv/conf/config.yaml's default is 3)
 collector:
   frames_per_batch: 1    # Algorithm 1: collect one step, then update (inside the step loop)
   utd_ratio: 1.0         # one gradient step per control step

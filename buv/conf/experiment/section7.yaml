@@ -9,6 +9,7 @@
 #   python -m buv.eval eval=section7 checkpoint=runs/<date>/<time>
 # To train for the harder scenarios instead: experiment=section7 task=random_walk disturbance=push.
 defaults:
+  - /one_step_target  # eq. 14's one-step TD target, as the paper
   - override /algo: ddpg
   - override /supervision: pid
   - override /replay: prioritized
@@ -16,6 +17,3 @@ defaults:
   - override /target_update: periodic
   - override /task: static
   - override /disturbance: none
-
-replay:
-  n_steps: 1   # eq. 14's one-step TD target, as the paper (buv/conf/config.yaml's default is 3)

@@ -8,6 +8,7 @@
 #   python -m buv.eval eval=table3 checkpoint=runs/<date>/<time> # Table III, Figs. 8-9
 # For an actor trained under the disturbance as well, add disturbance=state (or control).
 defaults:
+  - /one_step_target  # eq. 14's one-step TD target, as the paper
   - override /algo: ddpg
   - override /supervision: pid
   - override /replay: prioritized
@@ -15,6 +16,3 @@ defaults:
   - override /target_update: periodic
   - override /task: static
   - override /disturbance: none
-
-replay:
-  n_steps: 1   # eq. 14's one-step TD target, as the paper (buv/conf/config.yaml's default is 3)
