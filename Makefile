@@ -28,8 +28,12 @@ constraints: setup
 train: setup
 	$(PY) -m buv.train $(ARGS)
 
+# Every test, on TEST_WORKERS pytest-xdist workers (the shared tiny runs are trained once for all
+# of them, tests/conftest.py), then the 20 slowest: TEST_WORKERS=0 runs in one process.
+TEST_WORKERS ?= 2
+
 test: setup
-	$(PY) -m pytest -q $(ARGS)
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --durations=20 $(ARGS)
 
 lint: setup
 	$(PY) -m ruff check .

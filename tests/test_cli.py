@@ -13,6 +13,7 @@ from importlib import metadata
 from pathlib import Path
 
 import pytest
+from conftest import cli_env
 
 import buv.conf
 from buv.algorithms import ALGORITHMS
@@ -60,8 +61,7 @@ def bin_dir(tmp_path_factory) -> Path:
 
 
 def run_script(bin_dir: Path, *args: str, **env: str) -> subprocess.CompletedProcess:
-    full_env = {**os.environ, "PYTHONPATH": str(ROOT), "PATH": f"{bin_dir}:{os.environ['PATH']}",
-                **env}
+    full_env = cli_env(PATH=f"{bin_dir}:{os.environ['PATH']}", **env)
     proc = subprocess.run(list(args), cwd=ROOT, env=full_env, capture_output=True, text=True,
                           timeout=120)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]

@@ -6,14 +6,13 @@ from __future__ import annotations
 import csv
 import json
 import math
-import os
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
+from conftest import ROOT, check_png, cli_env
 
 from buv import evaluation
 from buv.control import PIDConfig
@@ -31,55 +30,10 @@ from buv.experiments import (
 from buv.seeding import RunSeeds
 from buv.validation import ConfigError
 
-ROOT = Path(__file__).resolve().parents[1]
-PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
-TINY_SWEEP_ARGS = [
-    "-m", "hydra.launcher.n_jobs=1", "seed=0,1", "supervision=pid,none", "total_frames=512",
-    "num_envs=4", "collector.frames_per_batch=128", "collector.init_frames=128",
-    "eval.interval_frames=128", "algo.batch_size=32", "logger=none", "logger.progress_bar=false",
-    "checkpoint.interval_frames=256",
-]
-
-
-def _env() -> dict:
-    env = dict(os.environ)
-    env.update(OMP_NUM_THREADS="1", MKL_NUM_THREADS="1", WANDB_MODE="disabled",
-               HYDRA_FULL_ERROR="1")
-    return env
-
-
-def make_tiny_sweep(base: Path) -> Path:
-    """A 2 x 2 sweep (seed 0, 1 x supervision pid, none; 512 frames each) made by the real train
-    command, built once per test session under ``base`` (shared with tests/test_report.py)."""
-    sweep = base / "tiny_sweep"
-    done = sweep / ".complete"
-    if done.is_file():
-        return sweep
-    cmd = [sys.executable, "-m", "buv.train", *TINY_SWEEP_ARGS, f"hydra.sweep.dir={sweep}"]
-    proc = subprocess.run(cmd, cwd=base, env=_env(), capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
-    done.write_text("ok")
-    return sweep
-
-
-@pytest.fixture(scope="session")
-def tiny_sweep(tmp_path_factory) -> Path:
-    return make_tiny_sweep(tmp_path_factory.getbasetemp())
-
 
 def run_controller(ctl, env_cfg, n: int, seed: int):
     policy, transforms = ctl.build(env_cfg)
     return evaluation.run(policy, env_cfg, n, seed, transforms=transforms)[0]
-
-
-def _check_png(path: Path) -> None:
-    import matplotlib.image as mpimg
-
-    assert path.is_file(), path
-    data = path.read_bytes()
-    assert len(data) > 0 and data[:8] == PNG_SIGNATURE, path
-    img = mpimg.imread(path)
-    assert img.ndim == 3 and img.shape[0] > 50 and img.shape[1] > 50, (path, img.shape)
 
 
 # --- scenarios -------------------------------------------------------------------------------------
@@ -283,7 +237,7 @@ def test_evaluate_pid_writes_metrics_csv_and_plots(tmp_path):
                      "fig07cd_cost_steps_static.png"):
         assert expected in names
     for p in tmp_path.glob("*.png"):
-        _check_png(p)
+        check_png(p)
     md = (tmp_path / "summary.md").read_text()
     assert "| static | pid | starts | 1.00 [0.68, 1.00] | 8 of 8 | 25.5 |" in md  # 2 repeats x 4 starts
     assert "| static | pid | test |" in md
@@ -308,7 +262,7 @@ def test_all_plot_kinds_for_every_scenario(tmp_path):
     pngs = sorted(tmp_path.glob("*.png"))
     assert len(pngs) == 5 * len(SCENARIOS)
     for p in pngs:
-        _check_png(p)
+        check_png(p)
     for fig in ("fig18_body_line", "fig21_body_random_walk", "fig22_body_push_line",
                 "fig23_reward_push", "fig08_paths_state_disturbance", "fig19_fins_line"):
         assert (tmp_path / f"{fig}.png").is_file(), fig
@@ -354,7 +308,7 @@ def test_missing_checkpoint_is_a_clear_error(tmp_path):
 def test_cli_default_run_and_error(tmp_path):
     out = tmp_path / "run"
     proc = subprocess.run([sys.executable, "-m", "buv.eval", f"hydra.run.dir={out}"], cwd=ROOT,
-                          env=_env(), capture_output=True, text=True, timeout=300)
+                          env=cli_env(), capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-3000:]
     data = json.loads((out / "metrics.json").read_text())
     assert list(data["conditions"]) == ["static"]
@@ -363,14 +317,14 @@ def test_cli_default_run_and_error(tmp_path):
     assert static["test"]["pid"]["episodes"] == 64  # the default held-out test set
     assert data["wall_time_s"] < 60
     for p in out.glob("*.png"):
-        _check_png(p)
+        check_png(p)
     proc = subprocess.run([sys.executable, "-m", "buv.eval", f"hydra.run.dir={tmp_path / 'bad'}",
-                           "scenarios=[static,nope]"], cwd=ROOT, env=_env(), capture_output=True,
+                           "scenarios=[static,nope]"], cwd=ROOT, env=cli_env(), capture_output=True,
                           text=True, timeout=300)
     assert proc.returncode != 0
     assert "unknown scenario 'nope'" in proc.stderr and "random_walk" in proc.stderr
     proc = subprocess.run([sys.executable, "-m", "buv.eval", f"hydra.run.dir={tmp_path / 'bad2'}",
-                           "pid.p_r=-1"], cwd=ROOT, env=_env(), capture_output=True, text=True,
+                           "pid.p_r=-1"], cwd=ROOT, env=cli_env(), capture_output=True, text=True,
                           timeout=300)
     assert proc.returncode != 0 and "Traceback" not in proc.stderr
     assert "eval error: pid.p_r=-1.0 is not allowed: pid.p_r must be" in proc.stderr
@@ -404,7 +358,7 @@ def test_checkpoint_eval_on_a_real_sweep(tiny_sweep, tmp_path):
     assert labels == ["ddpg-pid-s0", "ddpg-nosup-s0", "ddpg-pid-s1", "ddpg-nosup-s1", "pid"]
     assert list(res["conditions"]["static"]["test"]) == labels
     for p in tmp_path.glob("*.png"):
-        _check_png(p)
+        check_png(p)
     for label in labels:
         r = res["conditions"]["static"]["starts"][label]
         assert r["episodes"] == 4 and (r["cumulative_reward"] is None or math.isfinite(

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import importlib.util
 import json
-import os
 import shutil
 import subprocess
 import sys
@@ -17,6 +16,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
+from conftest import ROOT, copy_run, tiny_run_overrides
 from tensordict import TensorDict
 
 import buv
@@ -26,22 +26,8 @@ from buv.export import main as export_main
 from buv.load import load_policy
 from buv.transforms import GompertzShaping, TrackingState
 
-ROOT = Path(__file__).resolve().parents[1]
-TINY = ["num_envs=4", "total_frames=128", "collector.frames_per_batch=64",
-        "collector.init_frames=64", "algo.batch_size=32", "env.task.max_steps=30",
-        "eval.interval_frames=128", "eval.pid_baseline=false", "logger=none",
-        "logger.progress_bar=false"]
 needs_onnx = pytest.mark.skipif(importlib.util.find_spec("onnxruntime") is None,
                                 reason="the [export] extra (onnx, onnxruntime) is not installed")
-
-
-def train(run_dir: Path, *overrides: str) -> Path:
-    env = {**os.environ, "PYTHONPATH": str(ROOT), "OMP_NUM_THREADS": "1"}
-    proc = subprocess.run([sys.executable, "-m", "buv.train", *TINY, *overrides,
-                           f"hydra.run.dir={run_dir}"], cwd=ROOT, env=env, capture_output=True,
-                          text=True, timeout=600)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    return run_dir
 
 
 def clone_pid_into(run_dir: Path) -> None:
@@ -71,15 +57,13 @@ def clone_pid_into(run_dir: Path) -> None:
 
 
 @pytest.fixture(scope="module")
-def ddpg_run(tmp_path_factory) -> Path:
-    run = train(tmp_path_factory.mktemp("ddpg") / "run", "algo=ddpg")
+def ddpg_run(trained_run, tmp_path_factory) -> Path:
+    """The end-to-end tests' tiny DDPG + PID run, copied (its best.pt is rewritten) and taught
+    the PID."""
+    shared = trained_run(*tiny_run_overrides("ddpg", "pid", "logger=wandb"))
+    run = copy_run(shared, tmp_path_factory.mktemp("ddpg") / "run")
     clone_pid_into(run)
     return run
-
-
-@pytest.fixture(scope="module")
-def sac_run(tmp_path_factory) -> Path:
-    return train(tmp_path_factory.mktemp("sac") / "run", "algo=sac", "model.actor_hidden=[32,16]")
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,6 @@ and impossible configs fail before anything runs, each error printed once."""
 from __future__ import annotations
 
 import csv
-import os
 import random
 import signal
 import subprocess
@@ -16,8 +15,7 @@ import time
 from pathlib import Path
 
 import pytest
-from test_reproducibility import metrics_rows
-from test_train_e2e import ROOT, TINY, ok, run_train
+from conftest import ROOT, TINY, cli_env, metrics_rows, ok, run_train
 
 from buv.training.checkpoint import BEST, LAST, load_checkpoint
 
@@ -27,9 +25,7 @@ LONG = [*TINY, "total_frames=384", "checkpoint.interval_frames=64", "logger=csv"
 
 
 def start_train(*overrides: str) -> subprocess.Popen:
-    env = {**os.environ, "WANDB_MODE": "offline", "WANDB_SILENT": "true", "HYDRA_FULL_ERROR": "0",
-           "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-    return subprocess.Popen([sys.executable, "-m", "buv.train", *overrides], cwd=ROOT, env=env,
+    return subprocess.Popen([sys.executable, "-m", "buv.train", *overrides], cwd=ROOT, env=cli_env(),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
@@ -50,11 +46,9 @@ def wait_for(cond, proc: subprocess.Popen, timeout: float = 120.0) -> None:
 
 
 @pytest.fixture(scope="module")
-def reference(tmp_path_factory) -> Path:
-    """The uninterrupted run every interrupted one must reproduce."""
-    run_dir = tmp_path_factory.mktemp("reference") / "run"
-    ok(run_train(*LONG, f"hydra.run.dir={run_dir}"))
-    return run_dir
+def reference(trained_run) -> Path:
+    """The uninterrupted run every interrupted one must reproduce (shared: read only)."""
+    return trained_run(*LONG)
 
 
 def stop(proc: subprocess.Popen, sig: int, code: int, run_dir: Path) -> None:

@@ -4,13 +4,13 @@ preset's composition, the Ray launcher and the Optuna search when their extras a
 from __future__ import annotations
 
 import importlib.util
-import os
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 import yaml
+from conftest import cli_env
 from hydra import compose, initialize_config_module
 
 import buv.config  # noqa: F401  (registers the schema Hydra composes against)
@@ -26,10 +26,8 @@ TINY = ["num_envs=4", "total_frames=64", "collector.frames_per_batch=32", "colle
 
 def sweep(*overrides: str, cwd: Path = ROOT, python: str = sys.executable,
           timeout: int = 300) -> subprocess.CompletedProcess:
-    env = {**os.environ, "PYTHONPATH": str(ROOT), "HYDRA_FULL_ERROR": "1", "OMP_NUM_THREADS": "1",
-           "MKL_NUM_THREADS": "1"}
-    env.pop("SLURM_CPUS_PER_TASK", None)
-    proc = subprocess.run([python, "-m", "buv.train", "-m", *overrides, *TINY], cwd=cwd, env=env,
+    proc = subprocess.run([python, "-m", "buv.train", "-m", *overrides, *TINY], cwd=cwd,
+                          env=cli_env(HYDRA_FULL_ERROR="1"),
                           capture_output=True, text=True, timeout=timeout)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-6000:]
     return proc

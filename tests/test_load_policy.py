@@ -4,31 +4,14 @@ command), deterministic by default (SAC included), untrusted checkpoints refused
 from __future__ import annotations
 
 import shutil
-import subprocess
-import sys
 
 import pytest
 import torch
 from tensordict import TensorDict
-from test_eval import _env
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 import buv
 from buv.load import PolicyLoadError, TrainedPolicy
-
-SAC_RUN = ["algo=sac", "total_frames=256", "num_envs=4", "collector.frames_per_batch=128",
-           "collector.init_frames=128", "eval.interval_frames=128", "algo.batch_size=32",
-           "logger=none", "logger.progress_bar=false", "eval.pid_baseline=false",
-           "model.actor_hidden=[32,16]"]
-
-
-@pytest.fixture(scope="module")
-def sac_run(tmp_path_factory):
-    run = tmp_path_factory.mktemp("sac") / "run"
-    proc = subprocess.run([sys.executable, "-m", "buv.train", *SAC_RUN, f"hydra.run.dir={run}"],
-                          env=_env(), capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    return run
 
 
 def test_a_lone_pt_rebuilds_the_policy_of_its_run(sac_run, tmp_path):
@@ -38,7 +21,7 @@ def test_a_lone_pt_rebuilds_the_policy_of_its_run(sac_run, tmp_path):
     from_run = buv.load_policy(sac_run, name="last")
     assert isinstance(from_pt, TrainedPolicy) and from_pt.config.algo.name == "sac"
     assert from_pt.config.model.actor_hidden == [32, 16]  # a non-default net: not the defaults
-    assert from_pt.info["frames"] == 256
+    assert from_pt.info["frames"] == 192  # TINY's total_frames
     obs = torch.randn(7, 6)
     a = from_pt(obs)
     assert a.shape == (7, 2) and a.abs().max() <= 1

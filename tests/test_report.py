@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from test_eval import ROOT, _check_png, _env, make_tiny_sweep
+from conftest import ROOT, check_png, cli_env
 
 from buv.report import ReportConfig, ReportError, build_report, find_runs
 from buv.report.cli import main
@@ -132,7 +132,7 @@ def test_report_numbers_match_a_hand_computation(tmp_path):
     assert "| ddpg | 2.67 [" in md
     assert "| supervision=pid | supervision=none | " in md
     for name in res["figures"]:
-        _check_png(sweep / name)
+        check_png(sweep / name)
     assert set(res["figures"]) == {"learning_curves_frames.png", "learning_curves_wall_time.png",
                                    "final_scores.png", "performance_profile.png"}
     # deterministic (rliable's bootstrap reads numpy's global RNG: seeded, then restored)
@@ -221,10 +221,10 @@ def test_bad_sweep_dirs(tmp_path, capsys):
     assert "report error: no runs found" in capsys.readouterr().err
 
 
-def test_report_on_a_real_sweep(tmp_path_factory, tmp_path):
-    sweep = make_tiny_sweep(tmp_path_factory.getbasetemp())
+def test_report_on_a_real_sweep(tiny_sweep, tmp_path):
+    sweep = tiny_sweep
     proc = subprocess.run([sys.executable, "-m", "buv.report", str(sweep), "--out", str(tmp_path),
-                           "--resamples", "500"], cwd=ROOT, env=_env(), capture_output=True,
+                           "--resamples", "500"], cwd=ROOT, env=cli_env(), capture_output=True,
                           text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-3000:]
     md = (tmp_path / "report.md").read_text()
@@ -233,7 +233,7 @@ def test_report_on_a_real_sweep(tmp_path_factory, tmp_path):
     assert "## Probability of improvement" in md
     for name in ("learning_curves_frames.png", "learning_curves_wall_time.png",
                  "final_scores.png", "performance_profile.png"):
-        _check_png(tmp_path / name)
+        check_png(tmp_path / name)
     res = build_report(sweep, ReportConfig(n_resamples=200, out_dir=tmp_path / "again"))
     assert {r: g["seeds"] for r, g in res["groups"].items()} == {
         "supervision=pid": [0, 1], "supervision=none": [0, 1]}

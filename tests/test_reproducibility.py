@@ -5,12 +5,11 @@ supervision, all disturbances on; another seed gives another run. Through the re
 from __future__ import annotations
 
 import csv
-from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
-from test_train_e2e import TINY, ok, run_train
+from conftest import TINY, metrics_rows, ok, run_train, wall_clock
 
 import buv.algorithms
 from buv.config import load_config
@@ -19,15 +18,6 @@ from buv.train import train
 
 DISTURBED = {"state": {"enabled": True, "prob": 0.3}, "control": {"enabled": True, "prob": 0.3},
              "push": {"enabled": True, "prob": 0.3}}
-
-
-def wall_clock(column: str) -> bool:
-    return "time" in column or "fps" in column
-
-
-def metrics_rows(run_dir: Path) -> list[dict[str, str]]:
-    with (Path(run_dir) / "metrics.csv").open(newline="") as f:
-        return [{k: v for k, v in r.items() if not wall_clock(k)} for r in csv.DictReader(f)]
 
 
 def tiny(algo: str, replay: str, supervised: bool, seed: int = 0):

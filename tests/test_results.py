@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from test_eval import ROOT, make_tiny_sweep
+from conftest import ROOT
 
 from buv.experiments.results import ResultsError, check_relabel, collect, finished_runs, main
 from buv.report import ReportConfig, build_report
@@ -56,11 +56,6 @@ def test_logrank_tells_censored_arms_apart():
 
 
 # --- collecting a sweep ---------------------------------------------------------------------------
-@pytest.fixture(scope="module")
-def tiny_sweep(tmp_path_factory) -> Path:
-    return make_tiny_sweep(tmp_path_factory.getbasetemp())
-
-
 @pytest.fixture(scope="module")
 def collected(tmp_path_factory, tiny_sweep):
     out = tmp_path_factory.mktemp("results") / "tiny"

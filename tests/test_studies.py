@@ -8,14 +8,11 @@ from __future__ import annotations
 import csv
 import json
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 import torch
 from tensordict import TensorDict
-from test_eval import _env
 
 from buv import evaluation, make_env
 from buv.control import PIDConfig, PIDSupervisor
@@ -36,20 +33,12 @@ from buv.experiments.studies import (
 from buv.report.cli import main as report_main
 from buv.seeding import RunSeeds
 
-TINY_RUNS = ["-m", "hydra.launcher.n_jobs=1", "seed=0,1", "total_frames=512", "num_envs=4",
-             "collector.frames_per_batch=128", "collector.init_frames=128",
-             "eval.interval_frames=256", "algo.batch_size=32", "logger=none",
-             "logger.progress_bar=false", "eval.pid_baseline=false"]
-
 
 @pytest.fixture(scope="module")
-def sweep(tmp_path_factory):
-    """Two tiny policies (seeds 0 and 1, 512 frames) made by ``python -m buv.train -m``."""
-    out = tmp_path_factory.mktemp("studies") / "sweep"
-    proc = subprocess.run([sys.executable, "-m", "buv.train", *TINY_RUNS, f"hydra.sweep.dir={out}"],
-                          env=_env(), capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    return out
+def sweep(tiny_sweep) -> list[str]:
+    """Two tiny PID-supervised policies (seeds 0 and 1, 512 frames): jobs 0 and 2 of the shared
+    sweep made by ``python -m buv.train -m`` (conftest's ``tiny_sweep``)."""
+    return [str(tiny_sweep / "0"), str(tiny_sweep / "2")]
 
 
 # --- the filtered-derivative PID -------------------------------------------------------------------
@@ -144,7 +133,7 @@ def test_paired_bootstrap():
 
 # --- a tiny study end to end -----------------------------------------------------------------------
 def _tiny_table3(sweep, out, seed=0):
-    units = load_policies(str(sweep))
+    units = load_policies(sweep)
     conds = table3.grid(["every"], [50.0], [], episodes=1, max_steps=30)
     return run_study("table3", conds, units + table3.pids(table3.D_FILTER, units[0].controller.base_env), out,
                      seed, {"kind": "policy_vs_baselines", "baselines": list(table3.BASELINES),
@@ -202,7 +191,7 @@ def test_every_controller_sees_the_same_disturbance_draws():
 
 
 def test_tiny_gompertz_treatment(sweep, tmp_path):
-    units = load_policies(str(sweep))
+    units = load_policies(sweep)
     conds = [Condition("static", "static", gompertz=g, max_steps=30, columns={"start_set": "fixed"})
              for g in (False, True)]
     table = run_study("gompertz", conds, units, tmp_path, 0,
@@ -253,9 +242,9 @@ def test_bad_input_is_a_clear_error_before_any_work(sweep, tmp_path, capsys):
     (tmp_path / "empty").mkdir()
     assert gompertz.main(["--checkpoints", str(tmp_path / "empty"), "--out", str(out)]) == 2
     assert "no checkpoint found" in capsys.readouterr().err
-    assert table3.main(["--checkpoints", str(sweep / "0"), str(sweep / "0"), "--out", str(out)]) == 2
+    assert table3.main(["--checkpoints", sweep[0], sweep[0], "--out", str(out)]) == 2
     assert "same training seed" in capsys.readouterr().err
-    assert table3.main(["--checkpoints", str(sweep), "--out", str(out), "--episodes", "0"]) == 2
+    assert table3.main(["--checkpoints", *sweep, "--out", str(out), "--episodes", "0"]) == 2
     assert not out.exists()  # nothing ran
     with pytest.raises(StudyError, match="not a study dir"):
         report_study(tmp_path)

@@ -6,14 +6,12 @@ from __future__ import annotations
 
 import argparse
 import csv
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 import torch
 import yaml
+from conftest import SAC_RUN, TINY, ok, run_train, tiny_run_overrides
 
 from buv.algorithms import ALGORITHMS, DEFAULT
 from buv.training.checkpoint import (
@@ -24,25 +22,6 @@ from buv.training.checkpoint import (
     resolve_checkpoint,
     save_checkpoint,
 )
-
-ROOT = Path(__file__).resolve().parents[1]
-# A few hundred frames: 4 vehicles, 30-step episodes, evaluation and checkpoints on.
-TINY = ["num_envs=4", "total_frames=192", "collector.frames_per_batch=32", "collector.init_frames=64",
-        "algo.batch_size=32", "collector.utd_ratio=0.125", "env.task.max_steps=30",
-        "eval.interval_frames=96", "checkpoint.interval_frames=96", "logger.interval_frames=64",
-        "logger.progress_bar=false", "replay.size=1000"]
-
-
-def run_train(*overrides: str, timeout: int = 180) -> subprocess.CompletedProcess:
-    env = {**os.environ, "WANDB_MODE": "offline", "WANDB_SILENT": "true", "HYDRA_FULL_ERROR": "0",
-           "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-    return subprocess.run([sys.executable, "-m", "buv.train", *overrides], cwd=ROOT, env=env,
-                          capture_output=True, text=True, timeout=timeout)
-
-
-def ok(proc: subprocess.CompletedProcess) -> subprocess.CompletedProcess:
-    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-6000:]
-    return proc
 
 
 def metrics(run_dir: Path) -> list[dict[str, str]]:
@@ -68,12 +47,13 @@ def assert_complete_run_dir(run_dir: Path, frames: int) -> dict:
 
 @pytest.mark.parametrize("supervision", ["pid", "none"])
 @pytest.mark.parametrize("algo", list(ALGORITHMS))
-def test_every_algo_with_and_without_supervision_trains_end_to_end(tmp_path, algo, supervision):
-    run_dir = tmp_path / "run"
+def test_every_algo_with_and_without_supervision_trains_end_to_end(trained_run, algo, supervision):
     logger = {(DEFAULT, "pid"): "logger=wandb", ("td3", "none"): "logger=tensorboard"}.get(
         (algo, supervision), "logger=csv")
-    ok(run_train(f"algo={algo}", f"supervision={supervision}", logger, *TINY,
-                 f"hydra.run.dir={run_dir}"))
+    overrides = tiny_run_overrides(algo, supervision, logger)
+    if overrides == SAC_RUN[:len(overrides)]:
+        overrides = SAC_RUN  # the run load_policy and export share (a non-default actor too)
+    run_dir = trained_run(*overrides)  # shared: read only
     last = assert_complete_run_dir(run_dir, frames=192)
     assert last["algo"] == algo
     rows = metrics(run_dir)

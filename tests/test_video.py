@@ -3,11 +3,14 @@ written as MP4 (imageio-ffmpeg) or, without it, a GIF."""
 
 from __future__ import annotations
 
+import json
+import subprocess
 import sys
 
 import numpy as np
 import pytest
 import torch
+from conftest import ROOT, cli_env, ok, tiny_run_overrides
 
 import buv
 from buv.envs.factory import env_config
@@ -63,27 +66,14 @@ def test_side_by_side_holds_the_last_frame_of_a_shorter_panel():
     assert (out[2][:, :2] == 2).all() and (out[2][:, 6:] == 100).all() and (out[2][:, 2:6] == 255).all()
 
 
-
-def test_buv_eval_video_writes_one_mp4_per_scenario_policy_and_pid_side_by_side(tmp_path):
+def test_buv_eval_video_writes_one_mp4_per_scenario_policy_and_pid_side_by_side(trained_run,
+                                                                                tmp_path):
     pytest.importorskip("imageio_ffmpeg")
-    import json
-    import os
-    import subprocess
-    from pathlib import Path
-
-    root = Path(__file__).resolve().parents[1]
-    env = {**os.environ, "PYTHONPATH": str(root), "OMP_NUM_THREADS": "1"}
-    run = tmp_path / "run"
-    tiny = ["num_envs=4", "total_frames=64", "collector.frames_per_batch=32",
-            "collector.init_frames=32", "algo.batch_size=32", "eval.enabled=false",
-            "logger=none", "logger.progress_bar=false", f"hydra.run.dir={run}"]
-    for cmd in (["buv.train", *tiny],
-                ["buv.eval", f"checkpoint={run}", "controller=both", "scenarios=[static,line]",
-                 "video=true", "plots=false", "episodes=1", "max_steps=12", "test_starts=0",
-                 f"hydra.run.dir={tmp_path / 'eval'}"]):
-        proc = subprocess.run([sys.executable, "-m", *cmd], cwd=root, env=env,
-                              capture_output=True, text=True, timeout=600)
-        assert proc.returncode == 0, proc.stderr[-3000:]
+    run = trained_run(*tiny_run_overrides("ddpg", "none"))  # an end-to-end test's run, shared
+    ok(subprocess.run([sys.executable, "-m", "buv.eval", f"checkpoint={run}", "controller=both",
+                       "scenarios=[static,line]", "video=true", "plots=false", "episodes=1",
+                       "max_steps=12", "test_starts=0", f"hydra.run.dir={tmp_path / 'eval'}"],
+                      cwd=ROOT, env=cli_env(), capture_output=True, text=True, timeout=600))
     videos = sorted((tmp_path / "eval").glob("video_*.mp4"))
     assert [v.name for v in videos] == ["video_line.mp4", "video_static.mp4"]
     for v in videos:
