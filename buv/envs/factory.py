@@ -11,7 +11,7 @@ from omegaconf import DictConfig, OmegaConf
 from tensordict import TensorDict, TensorDictBase
 from torchrl.envs import Compose, RewardSum, Transform, TransformedEnv
 
-from buv.envs.task import TaskConfig
+from buv.envs.task import TaskConfig, check_starts_in_view
 from buv.envs.tracking import BUVTrackingEnv
 from buv.seeding import RunSeeds
 from buv.sim.params import SimConfig
@@ -53,6 +53,7 @@ class EnvConfig:
         push = self.disturbance.push
         self.sim.validate(join(prefix, "sim"), *((push.force, push.moment) if push.enabled
                                                  else (0.0, 0.0)))
+        check_starts_in_view(self.task.start, self.sim.camera, join(prefix, "task.start"))
 
 
 def _dotted_to_nested(overrides: Mapping[str, Any]) -> dict:

@@ -59,7 +59,18 @@ class BUVTrackingGymEnv(gym.Env):
     def step(self, action):
         if self._td is None:
             raise RuntimeError("call reset() before step()")
-        a = torch.as_tensor(np.asarray(action, dtype=np.float32)).reshape(1, 2)
+        try:
+            a = np.asarray(action, dtype=np.float32)
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"action={action!r} is not allowed: the action must be 2 numbers "
+                             "(the fin frequencies f_1, f_2 in [-1, 1])") from err
+        if a.shape != (2,):
+            raise ValueError(f"action of shape {a.shape} is not allowed: the action must have "
+                             "shape (2,) (the fin frequencies f_1, f_2 in [-1, 1])")
+        if not np.isfinite(a).all():  # checked here: the batched env checks after its step
+            raise ValueError(f"action={a.tolist()} is not allowed: the fin frequencies must be "
+                             "finite numbers in [-1, 1] (the env's state is unchanged)")
+        a = torch.from_numpy(a).reshape(1, 2)
         td = self._env.step(self._td.set("action", a))
         nxt = td.get("next")
         self._td = nxt.exclude("reward", "done", "terminated", "truncated")

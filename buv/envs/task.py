@@ -5,8 +5,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import torch
+
+from buv.sim.camera import in_view
+from buv.sim.frames import world_to_body
+from buv.sim.params import CameraConfig
 from buv.sim.target import TargetConfig
-from buv.validation import check, choice, integer, join, number, positive
+from buv.validation import ConfigError, check, choice, integer, join, number, positive
 
 START_MODES = ("random", "fixed")
 
@@ -76,3 +81,41 @@ class TaskConfig:
     def tolerance(self) -> float:
         """epsilon of eq. 2 [m]."""
         return self.tolerance_mm / 1000.0
+
+
+def sees_target(x, y, heading, camera: CameraConfig) -> torch.Tensor:
+    """Whether a vehicle at world ``(x, y)`` [m] with ``heading`` [rad] sees the target at the
+    world origin, where every episode's target starts."""
+    x, y, heading = (torch.as_tensor(v, dtype=torch.float64) for v in (x, y, heading))
+    return in_view(torch.stack(world_to_body(-x, -y, heading), -1), camera)
+
+
+def check_starts_in_view(start: StartConfig, camera: CameraConfig, prefix: str = "task.start") -> None:
+    """An episode whose target starts out of the camera's view is lost from its first step (for
+    the PID too): refuse fixed starts that cannot see the target, and random-start ranges in
+    which no start does (a 41 x 41 x 9 grid over x, y and the heading's spread)."""
+    view = (f"the camera sees {camera.min_range}-{camera.max_range} m ahead within "
+            f"+-{camera.half_angle_deg} deg")
+    if start.mode == "fixed":
+        xy = torch.tensor(start.fixed_mm, dtype=torch.float64) / 1000.0
+        seen = sees_target(xy[:, 0], xy[:, 1], torch.full((len(xy),), start.heading), camera)
+        blind = [p for p, ok in zip(start.fixed_mm, seen.tolist(), strict=True) if not ok]
+        if blind:
+            raise ConfigError(
+                f"{join(prefix, 'fixed_mm')}={start.fixed_mm!r} is not allowed: every fixed start "
+                f"must see the target at the origin with {join(prefix, 'heading')}="
+                f"{start.heading:.3g} rad ({view}); {blind} do{'es' if len(blind) == 1 else ''} "
+                "not, so the episode would be lost from its first step")
+        return
+    grid = torch.linspace(0.0, 1.0, 41, dtype=torch.float64)
+    gx, gy, gh = torch.meshgrid(start.x_min + (start.x_max - start.x_min) * grid,
+                                start.y_min + (start.y_max - start.y_min) * grid,
+                                start.heading + start.heading_jitter * torch.linspace(-1, 1, 9,
+                                                                                      dtype=torch.float64),
+                                indexing="ij")
+    if not bool(sees_target(gx, gy, gh, camera).any()):
+        raise ConfigError(
+            f"{prefix}: x in [{start.x_min}, {start.x_max}] m, y in [{start.y_min}, "
+            f"{start.y_max}] m, heading {start.heading:.3g} +- {start.heading_jitter} rad is not "
+            f"allowed: the random starts must include some that see the target at the origin "
+            f"({view}); none of these does, so every episode would be lost from its first step")
