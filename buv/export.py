@@ -12,7 +12,9 @@ tolerance and scales), the actor of Fig. 4a (deterministic; SAC: tanh of its mea
 clip to [-1, 1] and, with ``gompertz=true``, the shaping of eq. 21. Its output, ``fins``
 [batch, 2], is the normalised frequencies [f_1 (left), f_2 (right)] in [-1, 1], one command per
 control period. A JSON beside it (``policy.json``) gives that layout with units, the control
-period, the constants in the graph and the run's whole config.
+period, the constants in the graph and the run's whole config. The graph has no error path: a
+NaN/inf in the sensor reading gives NaN fins, so the caller checks the reading first
+(``examples/deploy.py`` refuses one; ``policy.json``: ``input.finite``).
 
 Keys: ``format`` (onnx | torchscript), ``gompertz`` (auto = as the run trained | true | false),
 ``checkpoint_name`` (best | last, for a run dir), ``out`` (the policy file; the JSON goes beside).
@@ -126,6 +128,7 @@ def export_policy(checkpoint: str | Path, fmt: str = "onnx", gompertz_shaping: s
     meta = {
         "format": fmt, "file": out.name,
         "input": {"name": "sensor", "shape": ["batch", 4], "dtype": "float32",
+                  "finite": "required: a NaN or inf in a reading gives NaN fins",
                   "layout": [dict(zip(("name", "unit", "meaning"), s, strict=True)) for s in SENSOR]},
         "output": {"name": "fins", "shape": ["batch", 2], "dtype": "float32",
                    "layout": [dict(zip(("name", "unit", "meaning"), f, strict=True)) for f in FINS]},

@@ -5,6 +5,10 @@
     action = policy(observation)                                   # [..., 6] -> [..., 2] in [-1, 1]
     td = policy(env.reset())                                       # or a TensorDict: writes "action"
 
+An observation is a tensor (or a numpy array, answered with one) of any real dtype, in the
+dtype it came in (computed in float32), shaped ``[6]`` or ``[..., 6]``; another last dimension,
+a non-real dtype or a NaN/inf raises ``ValueError`` (a NaN observation would give a NaN action).
+
 The checkpoint is untrusted input: it is read with ``torch.load(weights_only=True)`` and checked by
 ``buv.training.checkpoint.load_checkpoint``. The training loop stores its resolved config in every
 checkpoint (key ``config``), so the ``.pt`` alone rebuilds the actor (algorithm, network sizes) and
@@ -30,6 +34,10 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 __all__ = ["PolicyLoadError", "TrainedPolicy", "load_policy", "resolve_policy_file"]
 
 
+OBS_DIM = 6  # the state of eq. 5 (buv.transforms.state)
+INT_DTYPES = (torch.uint8, torch.int8, torch.int16, torch.int32, torch.int64)
+
+
 class PolicyLoadError(ValueError):
     """A checkpoint argument that cannot be turned into a policy (the message says why)."""
 
@@ -53,11 +61,47 @@ class TrainedPolicy(TensorDictModuleBase):
         self.deterministic = bool(deterministic)
         self.info = dict(info or {})
 
-    def forward(self, x: TensorDictBase | torch.Tensor) -> TensorDictBase | torch.Tensor:
-        if isinstance(x, torch.Tensor):
-            td = TensorDict({"observation": x}, batch_size=x.shape[:-1], device=x.device)
-            return self._act(td).get("action")
-        return self._act(x)
+    def forward(self, x):
+        if isinstance(x, TensorDictBase):
+            obs = x.get("observation")
+            self._check(obs)
+            return self._act(x)
+        import numpy as np
+
+        as_numpy = not isinstance(x, torch.Tensor)
+        if as_numpy:
+            try:
+                x = torch.from_numpy(np.asarray(x))
+            except (TypeError, ValueError) as err:
+                raise ValueError(f"observation={x!r} is not allowed: the observation must be "
+                                 f"numbers of shape [..., {OBS_DIM}]") from err
+        self._check(x)
+        dtype = x.dtype if x.is_floating_point() else torch.float32
+        obs = x.to(device=self._device(), dtype=torch.float32)
+        td = TensorDict({"observation": obs}, batch_size=obs.shape[:-1], device=obs.device)
+        action = self._act(td).get("action").to(device=x.device, dtype=dtype)
+        return action.detach().numpy() if as_numpy else action
+
+    def _device(self) -> torch.device:
+        return next(self.actor.parameters()).device
+
+    @staticmethod
+    def _check(obs) -> None:
+        if not isinstance(obs, torch.Tensor) or obs.dtype == torch.bool or obs.is_complex() or \
+                not (obs.is_floating_point() or obs.dtype in INT_DTYPES):
+            kind = obs.dtype if isinstance(obs, torch.Tensor) else type(obs).__name__
+            raise ValueError(f"observation of dtype {kind} is not allowed: the observation must "
+                             f"be real numbers of shape [..., {OBS_DIM}]")
+        if obs.ndim == 0 or obs.shape[-1] != OBS_DIM:
+            raise ValueError(f"observation of shape {list(obs.shape)} is not allowed: its last "
+                             f"dimension must be {OBS_DIM} (the state of eq. 5, "
+                             "env.reset()['observation'])")
+        bad = ~torch.isfinite(obs)
+        if obs.is_floating_point() and bool(bad.any()):
+            rows = bad.reshape(-1, OBS_DIM).any(-1).nonzero().flatten().tolist()
+            raise ValueError(f"observation holds NaN or inf (rows {rows[:10]} of "
+                             f"{bad.reshape(-1, OBS_DIM).shape[0]}): no action is meaningful for it "
+                             "(a NaN gives a NaN action); check the sensor or the state's source")
 
     def _act(self, td: TensorDictBase) -> TensorDictBase:
         mode = ExplorationType.DETERMINISTIC if self.deterministic else ExplorationType.RANDOM

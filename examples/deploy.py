@@ -9,12 +9,17 @@ onnxruntime only (no torch, no buv):
 [rad/s]) and ``fins`` = [f_1, f_2] (normalised left/right fin frequencies in [-1, 1]), and the
 control period. On the vehicle, ``read_sensors`` and ``command_fins`` are the board's drivers;
 ``--demo`` feeds a fixed reading (a target 0.8 m ahead, 0.2 m to starboard, at rest) instead.
+
+The graph turns a NaN/inf reading into NaN fins, so ``Policy`` refuses one (``ValueError``)
+before running it: what the fins do then (hold, stop) is the board's decision, not the policy's.
+A missing or unreadable ``.onnx`` / ``.json`` is a ``DeployError`` naming the file.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -23,19 +28,45 @@ import numpy as np
 import onnxruntime as ort
 
 
+class DeployError(ValueError):
+    """An exported policy that cannot be loaded (the message names the file and why)."""
+
+
 class Policy:
     """One exported policy: ``policy(sensor)`` with ``sensor`` = [x_o, y_o, u, r] -> [f_1, f_2]."""
 
     def __init__(self, onnx_file: str | Path):
         onnx_file = Path(onnx_file)
-        self.meta = json.loads(onnx_file.with_suffix(".json").read_text())
-        self.session = ort.InferenceSession(str(onnx_file), providers=["CPUExecutionProvider"])
-        self.input = self.meta["input"]["name"]
-        self.period = float(self.meta["control_period_s"])
+        meta_file = onnx_file.with_suffix(".json")
+        if not onnx_file.is_file():
+            raise DeployError(f"{onnx_file}: no such file (write one with: buv-export <run dir> "
+                              "format=onnx)")
+        if not meta_file.is_file():
+            raise DeployError(f"{meta_file} is missing: buv-export writes it beside {onnx_file.name}"
+                              " (the sensor layout and the control period)")
+        try:
+            self.meta = json.loads(meta_file.read_text())
+            self.input = self.meta["input"]["name"]
+            self.period = float(self.meta["control_period_s"])
+        except (ValueError, KeyError, TypeError) as err:
+            raise DeployError(f"{meta_file} is not the policy.json of buv-export "
+                              f"({type(err).__name__}: {err})") from err
+        try:
+            self.session = ort.InferenceSession(str(onnx_file), providers=["CPUExecutionProvider"])
+        except Exception as err:  # onnxruntime raises its own types for garbage / truncated files
+            first = (str(err).strip().splitlines() or [""])[0][:200]
+            raise DeployError(f"{onnx_file} is not a readable ONNX model ({type(err).__name__}: "
+                              f"{first})") from err
 
     def __call__(self, sensor) -> np.ndarray:
-        x = np.asarray(sensor, dtype=np.float32).reshape(1, 4)
-        return self.session.run(None, {self.input: x})[0][0]
+        x = np.asarray(sensor, dtype=np.float32)
+        if x.size != 4:
+            raise ValueError(f"sensor reading of shape {x.shape} is not allowed: it must be the 4 "
+                             "values [x_o, y_o, u, r]")
+        if not np.isfinite(x).all():
+            raise ValueError(f"sensor reading {np.asarray(sensor, float).reshape(4).tolist()} is "
+                             "not allowed: it must be finite (a NaN or inf gives NaN fins)")
+        return self.session.run(None, {self.input: x.reshape(1, 4)})[0][0]
 
 
 def control_loop(policy: Policy, read_sensors: Callable[[], np.ndarray],
@@ -59,7 +90,11 @@ def main(argv=None) -> int:
     p.add_argument("--demo", type=int, default=8, help="control steps with a fixed reading")
     p.add_argument("--no-realtime", action="store_true", help="do not wait for the control period")
     a = p.parse_args(argv)
-    policy = Policy(a.policy)
+    try:
+        policy = Policy(a.policy)
+    except DeployError as err:
+        print(f"deploy error: {err}", file=sys.stderr)
+        return 2
     reading = np.array([0.8, 0.2, 0.0, 0.0], dtype=np.float32)
     layout = [f"{c['name']} [{c['unit']}]" for c in policy.meta["input"]["layout"]]
     print(f"sensor {layout} every {policy.period} s")

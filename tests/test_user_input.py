@@ -9,13 +9,18 @@ from __future__ import annotations
 
 import math
 import shutil
+import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
+import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from test_train_e2e import TINY, ok, run_train
+from test_train_e2e import ROOT, TINY, ok, run_train
+
+from buv.training.checkpoint import BEST
 
 QUIET = [*TINY, "logger=csv", "eval.pid_baseline=false"]
 LONG = [*QUIET, "total_frames=100000"]
@@ -115,5 +120,103 @@ def test_make_env_refuses_bad_arguments_by_name(args, kwargs, message):
 
     with pytest.raises(ValueError, match=message.replace("[", r"\[")):
         buv.make_env(*args, **kwargs)
+
+
+# --- load_policy, export, deploy: shapes, dtypes, NaN/inf, damaged files -----------------------
+@pytest.fixture(scope="module")
+def policy(trained):
+    import buv
+
+    return buv.load_policy(trained)
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(batch=st.lists(st.integers(1, 3), max_size=2),
+       dtype=st.sampled_from([torch.float32, torch.float64, torch.float16, torch.int64]),
+       last=st.integers(1, 8))
+def test_load_policy_acts_on_any_batch_and_real_dtype_and_refuses_other_shapes(policy, batch, dtype,
+                                                                               last):
+    obs = torch.zeros(*batch, last, dtype=dtype)
+    if last != 6:
+        with pytest.raises(ValueError, match=rf"observation of shape \[.*{last}\] is not allowed: "
+                                             "its last dimension must be 6"):
+            policy(obs)
+        return
+    action = policy(obs)
+    assert action.shape == (*batch, 2) and torch.isfinite(action).all()
+    assert action.dtype == (dtype if dtype.is_floating_point else torch.float32)
+    np_action = policy(obs.numpy())
+    assert isinstance(np_action, np.ndarray) and np_action.shape == (*batch, 2)
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(batch=st.integers(1, 4), row=st.integers(0, 3), col=st.integers(0, 5),
+       bad=st.sampled_from([math.nan, math.inf, -math.inf]))
+def test_load_policy_refuses_nan_and_inf_observations(policy, batch, row, col, bad):
+    from tensordict import TensorDict
+
+    obs = torch.zeros(batch, 6)
+    obs[row % batch, col] = bad
+    with pytest.raises(ValueError, match=rf"observation holds NaN or inf \(rows \[{row % batch}\]"):
+        policy(obs)
+    with pytest.raises(ValueError, match="observation holds NaN or inf"):
+        policy(TensorDict({"observation": obs}, batch_size=[batch]))
+
+
+def test_load_policy_refuses_non_numbers_and_damaged_checkpoints(policy, trained, tmp_path):
+    import buv
+    from buv.load import PolicyLoadError
+
+    for bad in ("abc", torch.zeros(6, dtype=torch.bool), torch.tensor(1.0)):
+        with pytest.raises(ValueError, match="is not allowed"):
+            policy(bad)
+    assert policy(torch.zeros(6)).shape == (2,)
+    (tmp_path / "cut.pt").write_bytes((trained / "checkpoints" / BEST).read_bytes()[:999])
+    (tmp_path / "garbage.pt").write_bytes(b"not a checkpoint")
+    for path, message in ((tmp_path / "nope", "no such run dir"),
+                          (tmp_path / "cut.pt", "is corrupt or unreadable"),
+                          (tmp_path / "garbage.pt", "is corrupt or unreadable")):
+        with pytest.raises(PolicyLoadError, match=message):
+            buv.load_policy(path)
+
+
+def test_export_and_deploy_refuse_missing_garbage_and_non_finite_input(trained, tmp_path, capsys):
+    sys.path.insert(0, str(ROOT / "examples"))
+    try:
+        import deploy
+    finally:
+        sys.path.pop(0)
+    from buv.export import main as export_main
+
+    assert export_main([str(tmp_path / "nope")]) == 2
+    (tmp_path / "garbage.pt").write_bytes(b"junk")
+    assert export_main([str(tmp_path / "garbage.pt")]) == 2
+    assert export_main([str(trained), "format=tflite"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("export error:") == 3 and "format='tflite' is not allowed" in err
+    out = tmp_path / "export" / "policy.onnx"
+    assert export_main([str(trained), f"out={out}"]) == 0
+    meta = yaml.safe_load(out.with_suffix(".json").read_text())
+    assert "NaN" in meta["input"]["finite"]
+    policy = deploy.Policy(out)
+    assert np.isfinite(policy([0.8, 0.2, 0.0, 0.0])).all()
+    for reading in ([0.8, math.nan, 0.0, 0.0], [math.inf, 0.2, 0.0, 0.0]):
+        with pytest.raises(ValueError, match="must be finite"):
+            policy(reading)
+    with pytest.raises(ValueError, match=r"sensor reading of shape \(3,\) is not allowed"):
+        policy([0.8, 0.2, 0.0])
+    # the graph's defined behaviour on a non-finite reading (documented in buv.export): NaN fins
+    raw = policy.session.run(None, {"sensor": np.array([[math.nan, 0.2, 0.0, 0.0]], np.float32)})[0]
+    assert np.isnan(raw).all()
+    (tmp_path / "garbage.onnx").write_bytes(b"junk")
+    shutil.copy(out.with_suffix(".json"), tmp_path / "garbage.json")
+    (tmp_path / "lonely.onnx").write_bytes(out.read_bytes())
+    capsys.readouterr()
+    for path, message in ((tmp_path / "missing.onnx", "missing.onnx: no such file"),
+                          (tmp_path / "garbage.onnx", "garbage.onnx is not a readable ONNX model"),
+                          (tmp_path / "lonely.onnx", "lonely.json is missing")):
+        assert deploy.main([str(path), "--demo", "1", "--no-realtime"]) == 2
+        assert message in capsys.readouterr().err
+    assert deploy.main([str(out), "--demo", "1", "--no-realtime"]) == 0
 
 
