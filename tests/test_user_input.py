@@ -220,3 +220,41 @@ def test_export_and_deploy_refuse_missing_garbage_and_non_finite_input(trained, 
     assert deploy.main([str(out), "--demo", "1", "--no-realtime"]) == 0
 
 
+# --- finding 5: buv.report ----------------------------------------------------------------------
+def test_report_marks_unfinished_runs_and_keeps_tasks_apart(tmp_path):
+    from test_report import write_run
+
+    from buv.report import ReportConfig, build_report
+
+    def set_config(run: Path, kind: str, total: int = 10000) -> None:
+        cfg = yaml.safe_load((run / ".hydra" / "config.yaml").read_text())
+        cfg["env"]["task"]["target"], cfg["total_frames"] = {"kind": kind}, total
+        (run / ".hydra" / "config.yaml").write_text(yaml.safe_dump(cfg))
+
+    sweep = tmp_path / "sweep"
+    for job, (seed, sup) in enumerate([(0, True), (1, True), (0, False), (1, False)]):
+        write_run(sweep / str(job), seed, sup, 3000, 1.0, 10.0, 30.0)
+        set_config(sweep / str(job), "static")
+    line = sweep / "4"
+    write_run(line, 0, True, 3000, 1.0, 10.0, 30.0)
+    set_config(line, "line", 20000)  # stopped at 10,000 of 20,000 frames
+    (line / ".hydra" / "overrides.yaml").write_text(yaml.safe_dump(
+        ["seed=0", "supervision=pid", "total_frames=20000", "task=line"]))
+    res = build_report(sweep, ReportConfig(n_resamples=10))
+    md = (sweep / "report.md").read_text()
+    assert "| supervision=pid total_frames=20000 task=line | 1 (1 unfinished) |" in md
+    assert "| `4` | supervision=pid total_frames=20000 task=line | 0 | 10000 | unfinished " \
+           "(10000 of 20000 frames) |" in md
+    assert "| `0` | supervision=pid total_frames=10000 | 0 | 10000 | finished |" in md
+    # frames to threshold and the PID baseline: one row / column per task, never pooled
+    assert set(res["threshold"]) == {"task.target.kind=static: ddpg/pid", "task.target.kind=static: ddpg/none",
+                                     "task.target.kind=line: ddpg/pid"}
+    assert "| task.target.kind=line | ddpg | yes | 1/1 (1 unfinished) |" in md
+    assert "task.target.kind=line: mean over 1 runs (1 unfinished)" in md
+    assert "task.target.kind=static: mean over 4 runs |" in md
+    # one configuration is labelled by what it is, not "all runs"
+    one = tmp_path / "one"
+    write_run(one / "0", 0, True, 3000, 1.0, 10.0, 30.0)
+    build_report(one, ReportConfig(n_resamples=10))
+    text = (one / "report.md").read_text()
+    assert "all runs" not in text and "| supervision=pid total_frames=10000 | 1 |" in text

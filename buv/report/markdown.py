@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from buv.report.figures import FORMATS, plot_curves, plot_final, plot_profiles
-from buv.report.runs import ReportError, Run, find_runs, groups_of
+from buv.report.runs import ReportError, Run, find_runs, groups_of, unfinished_note
 from buv.report.stats import (
     aggregate,
     difference,
@@ -83,7 +83,9 @@ def build_report(sweep_dir: str | Path, cfg: ReportConfig | None = None) -> dict
              f"of a configuration: mean and IQM (interquartile mean) with 95% stratified "
              f"bootstrap CIs (rliable, {ns} resamples, seeded). Control steps average the "
              "reached validation episodes; a run none of whose last evaluations reached is "
-             "censored: counted in *reached*, left out of the estimate.", "",
+             "censored: counted in *reached*, left out of the estimate. A run stopped before its "
+             "total_frames is *unfinished*: its scores are those at the frames it reached, and "
+             "every table counts such runs.", "",
              f"## Final scores (mean of the last {k} evaluations of each run)", "",
              "| configuration | seeds | frames | " + " | ".join(
                  f"{n} (mean) | {n} (IQM)" for _, n, _ in EVAL_METRICS) + " |",
@@ -108,7 +110,8 @@ def build_report(sweep_dir: str | Path, cfg: ReportConfig | None = None) -> dict
             cells += [m.fmt(spec) + note, q.fmt(spec)]
         result["groups"][label] = row
         span = f"{min(frames):.0f}" if len(set(frames)) == 1 else f"{min(frames):.0f}-{max(frames):.0f}"
-        lines.append(f"| {label} | {len(rs)} | {span} | " + " | ".join(cells) + " |")
+        lines.append(f"| {label} | {len(rs)}{unfinished_note(rs)} | {span} | " + " | ".join(cells)
+                     + " |")
 
     lines += _held_out_section(groups, result, ns, seed)
 
@@ -124,21 +127,27 @@ def build_report(sweep_dir: str | Path, cfg: ReportConfig | None = None) -> dict
             result["improvement"][f"{a} > {b}"] = p.__dict__
             lines.append(f"| {a} | {b} | {p.fmt()} |")
 
-    # frames to threshold, per (algo, supervision), censored
-    by_arm: dict[tuple[str, bool | None], list[Run]] = {}
+    # frames to threshold, per (task, algo, supervision), censored: runs of different envs apart
+    by_arm: dict[tuple[str, str, bool | None], list[Run]] = {}
     for r in runs:
-        by_arm.setdefault((r.algo, r.supervised), []).append(r)
+        by_arm.setdefault((r.task, r.algo, r.supervised), []).append(r)
+    tasks = sorted({r.task for r in runs})
+    task_col = len(tasks) > 1
     lines += ["", f"## Frames to `{cfg.metric}` >= {cfg.threshold}", "",
               "The first evaluation at which the run's score reached the threshold. A run that "
               "never did is right-censored at its last evaluation (it was followed that far), not "
               "dropped: the summary is the Kaplan-Meier median over the runs, with the 95% "
               "interval of the KM curve (Greenwood, log-log) read at one half ('-': the band does "
               "not cross one half, the bound is not estimable from these runs); \"not reached\" "
-              "when fewer than half the runs got there.", "",
-              "| algorithm | supervision | reached | frames (KM median [95% CI]) | "
-              "wall time [s] (KM median [95% CI]) |", "|---|---|---|---|---|"]
-    times: dict[tuple[str, bool | None], tuple] = {}
-    for (algo, sup), rs in sorted(by_arm.items(), key=lambda kv: (kv[0][0], not kv[0][1])):
+              "when fewer than half the runs got there."
+              + (" Runs of different envs (`task`: the env keys that differ) are not pooled."
+                 if task_col else ""), "",
+              ("| task " if task_col else "") + "| algorithm | supervision | reached | frames (KM "
+              "median [95% CI]) | wall time [s] (KM median [95% CI]) |",
+              "|---" * (5 + task_col) + "|"]
+    times: dict[tuple[str, str, bool | None], tuple] = {}
+    for (task, algo, sup), rs in sorted(by_arm.items(),
+                                        key=lambda kv: (kv[0][0], kv[0][1], not kv[0][2])):
         hits = [time_to_threshold(r.evals()["frames"], r.evals().get(cfg.metric, np.full(1, np.nan)),
                                   cfg.threshold) for r in rs]
         walls = [time_to_threshold(r.evals()["wall_time"],
@@ -146,23 +155,26 @@ def build_report(sweep_dir: str | Path, cfg: ReportConfig | None = None) -> dict
                  for r in rs]
         fr, obs = [h[0] for h in hits], [h[1] for h in hits]
         wt = [w[0] for w in walls]
-        times[(algo, sup)] = (fr, obs)
+        times[(task, algo, sup)] = (fr, obs)
         med_f, med_w = km_median(fr, obs), km_median(wt, obs)
-        key = f"{algo}/{_arm(sup)}"
+        key = (f"{task}: " if task_col else "") + f"{algo}/{_arm(sup)}"
         result["threshold"][key] = {"frames": fr, "wall_time": wt, "reached": obs,
                                     "runs": len(rs), "median": med_f.__dict__,
                                     "wall_median": med_w.__dict__}
         sup_s = "yes" if sup else ("no" if sup is not None else "?")
-        lines.append(f"| {algo} | {sup_s} | {sum(obs)}/{len(rs)} | {med_f.fmt('{:.0f}')} | "
-                     f"{med_w.fmt('{:.1f}')} |")
+        lines.append(("| " + (task or "-") + " " if task_col else "")
+                     + f"| {algo} | {sup_s} | {sum(obs)}/{len(rs)}{unfinished_note(rs)} | "
+                     f"{med_f.fmt('{:.0f}')} | {med_w.fmt('{:.1f}')} |")
     speed_lines = []
-    for algo in sorted({a for a, _ in by_arm}):
-        if (algo, True) not in times or (algo, False) not in times:
+    for task, algo in sorted({(t, a) for t, a, _ in by_arm}):
+        if (task, algo, True) not in times or (task, algo, False) not in times:
             continue
-        ratio = speedup(times[(algo, False)], times[(algo, True)], min(ns, 2000), seed)
-        p = logrank_p(times[(algo, False)], times[(algo, True)])
-        result["speedup"][algo] = {**ratio.__dict__, "logrank_p": p}
-        speed_lines.append(f"| {algo} | {ratio.fmt('{:.2f}')} | "
+        ratio = speedup(times[(task, algo, False)], times[(task, algo, True)], min(ns, 2000), seed)
+        p = logrank_p(times[(task, algo, False)], times[(task, algo, True)])
+        result["speedup"][(f"{task}: " if task_col else "") + algo] = {**ratio.__dict__,
+                                                                      "logrank_p": p}
+        speed_lines.append(("| " + (task or "-") + " " if task_col else "")
+                           + f"| {algo} | {ratio.fmt('{:.2f}')} | "
                            f"{'-' if not math.isfinite(p) else f'{p:.3f}'} |")
     if speed_lines:
         lines += ["", "Speed-up from supervision: KM median frames without / with (> 1: supervision "
@@ -170,17 +182,23 @@ def build_report(sweep_dir: str | Path, cfg: ReportConfig | None = None) -> dict
                   "arm; a resample whose median is not reached counts as infinitely slow); '-' "
                   "when either median is not reached. Log-rank p: the two-sided test that the "
                   "two arms' censored times to the threshold come from one distribution.", "",
-                  "| algorithm | speed-up | log-rank p |", "|---|---|---|", *speed_lines]
+                  ("| task " if task_col else "") + "| algorithm | speed-up | log-rank p |",
+                  "|---" * (3 + task_col) + "|", *speed_lines]
 
-    pids = [r.pid() for r in runs if r.pid()]
-    if pids:
+    with_pid = {t: [r for r in runs if r.task == t and r.pid()] for t in tasks}
+    with_pid = {t: rs for t, rs in with_pid.items() if rs}
+    if with_pid:  # one column per env: a PID's scores on different tasks are not averaged
         lines += ["", "## PID baseline (the supervisor alone, on each run's validation set)", "",
-                  "| metric | mean over runs |", "|---|---|"]
-        pid_est = {m: aggregate({"pid": [p.get(m.replace("eval/", "pid/"), math.nan)
-                                         for p in pids]}, ns, seed)["pid"]["mean"]
-                   for m, _, _ in EVAL_METRICS}
+                  "| metric | " + " | ".join(
+                      (f"{t}: " if task_col else "") + f"mean over {len(rs)} runs"
+                      + unfinished_note(rs) for t, rs in with_pid.items()) + " |",
+                  "|---" * (1 + len(with_pid)) + "|"]
+        pid_est = {t: {m: aggregate({"pid": [r.pid().get(m.replace("eval/", "pid/"), math.nan)
+                                             for r in rs]}, ns, seed)["pid"]["mean"]
+                       for m, _, _ in EVAL_METRICS} for t, rs in with_pid.items()}
         for metric, name, spec in EVAL_METRICS:
-            lines.append(f"| {name} | {pid_est[metric].fmt(spec)} |")
+            lines.append(f"| {name} | "
+                         + " | ".join(pid_est[t][metric].fmt(spec) for t in with_pid) + " |")
 
     # figures
     ext = cfg.format
@@ -199,10 +217,12 @@ def build_report(sweep_dir: str | Path, cfg: ReportConfig | None = None) -> dict
     ) if p is not None]
     lines += ["", "## Figures", ""]
     lines += [f"![{p.stem}]({p.name})" if ext != "pdf" else f"- [{p.stem}]({p.name})" for p in figs]
-    lines += ["", "## Runs", "", "| run | configuration | seed | frames |", "|---|---|---|---|"]
+    lines += ["", "## Runs", "", "| run | configuration | seed | frames | status |",
+              "|---|---|---|---|---|"]
     for r in runs:
         rel = r.path.relative_to(Path(sweep_dir)) if r.path != Path(sweep_dir) else "."
-        lines.append(f"| `{rel}` | {r.group} | {r.seed} | {r.evals()['frames'][-1]:.0f} |")
+        lines.append(f"| `{rel}` | {r.group} | {r.seed} | {r.evals()['frames'][-1]:.0f} | "
+                     f"{r.status} |")
     (out_dir / "report.md").write_text("\n".join(lines) + "\n")
     result["figures"] = [p.name for p in figs]
     result["report"] = str(out_dir / "report.md")
@@ -260,7 +280,8 @@ def _held_out_section(groups: dict[str, list[Run]], result: dict, ns: int, seed:
             "reached": reached, "episodes": episodes, "control_steps": steps,
             "pid_cumulative_reward": float(pid_reward), "paper_starts_success": fixed_succ,
             "paper_starts": fixed_n, "paper_starts_reward_ge_pid": ge}
-        lines.append(f"| {g} | {len(rh)} | {est['success_rate'][g]['mean'].fmt('{:.2f}')} | "
+        lines.append(f"| {g} | {len(rh)}{unfinished_note([r for r, _ in rh])} | "
+                     f"{est['success_rate'][g]['mean'].fmt('{:.2f}')} | "
                      f"{reached} of {episodes} | {steps_s} | "
                      f"{est['cumulative_reward'][g]['mean'].fmt('{:.1f}')} | {pid_reward:.1f} | "
                      f"{fixed_succ} of {fixed_n} | {ge} of {n_starts} |")

@@ -3,8 +3,12 @@
 A run is any folder under the sweep dir holding ``metrics.csv`` (``buv.training.logging``) and
 ``.hydra/config.yaml``. Runs are grouped by their Hydra overrides less ``seed=`` (and less the
 overrides every run shares); without ``overrides.yaml``, by the config keys that differ between
-runs. The evaluation rows of ``metrics.csv`` are the training loop's ``eval/*`` rows (the
-validation set of ``buv.evaluation``).
+runs; runs that share every override are labelled by those overrides, never "all runs". Runs
+whose env configs differ (the task, the plant, the reward: ``env.*``) get a ``task`` label, by
+which every table that pools configurations (frames to threshold, the PID baseline) is split. A
+run that logged fewer frames than its ``total_frames`` is ``unfinished``; every table says how
+many of its runs are. The evaluation rows of ``metrics.csv`` are the training loop's ``eval/*``
+rows (the validation set of ``buv.evaluation``).
 """
 
 from __future__ import annotations
@@ -23,7 +27,7 @@ log = logging.getLogger("buv.report")
 IGNORED_OVERRIDE_PREFIXES = ("seed=", "hydra.", "hydra/", "resume=", "logger", "+logger")
 IGNORED_CONFIG_PREFIXES = ("seed", "hydra", "resume", "logger", "num_threads", "device")
 
-__all__ = ["ReportError", "Run", "find_runs", "groups_of", "read_metrics"]
+__all__ = ["ReportError", "Run", "find_runs", "groups_of", "read_metrics", "unfinished_note"]
 
 
 class ReportError(ValueError):
@@ -37,6 +41,7 @@ class Run:
     overrides: list[str] | None
     columns: dict[str, np.ndarray]  # metrics.csv, one float array per column
     group: str = ""
+    task: str = ""  # the env keys in which this run differs from others of the sweep ("": none)
 
     @property
     def seed(self):
@@ -50,6 +55,24 @@ class Run:
     def supervised(self) -> bool | None:
         v = self.config.get("supervision.enabled")
         return None if v is None else bool(v)
+
+    @property
+    def frames_done(self) -> float:
+        """The last frame count ``metrics.csv`` logged."""
+        f = self.col("frames")
+        f = f[np.isfinite(f)]
+        return float(f.max()) if f.size else 0.0
+
+    @property
+    def finished(self) -> bool:
+        """Whether the run collected its ``total_frames`` (a stopped run has not)."""
+        total = self.config.get("total_frames")
+        return total is None or self.frames_done >= float(total)
+
+    @property
+    def status(self) -> str:
+        return "finished" if self.finished else (
+            f"unfinished ({self.frames_done:.0f} of {self.config.get('total_frames')} frames)")
 
     def col(self, name: str) -> np.ndarray:
         n = len(next(iter(self.columns.values()))) if self.columns else 0
@@ -165,6 +188,7 @@ def find_runs(sweep_dir: str | Path) -> list[Run]:
         if r not in with_eval:
             log.warning("skipping %s: no evaluation rows yet", r.path)
     _assign_groups(with_eval)
+    _assign_tasks(with_eval)
     return with_eval
 
 
@@ -174,14 +198,29 @@ def _assign_groups(runs: list[Run]) -> None:
     if all(r.overrides is not None for r in runs):
         kept = [[o for o in r.overrides if not o.startswith(IGNORED_OVERRIDE_PREFIXES)] for r in runs]
         common = set.intersection(*(set(k) for k in kept)) if kept else set()
-        for r, k in zip(runs, kept, strict=True):
-            r.group = " ".join(o for o in k if o not in common) or "all runs"
+        for r, k in zip(runs, kept, strict=True):  # one configuration: what it is
+            r.group = " ".join(o for o in k if o not in common) or " ".join(k) or "defaults"
         return
     keys = sorted({k for r in runs for k in r.config})
     varying = [k for k in keys if not k.startswith(IGNORED_CONFIG_PREFIXES)
                and len({repr(r.config.get(k)) for r in runs}) > 1]
     for r in runs:
-        r.group = " ".join(f"{k}={r.config.get(k)}" for k in varying) or "all runs"
+        r.group = " ".join(f"{k}={r.config.get(k)}" for k in varying) or "one configuration"
+
+
+def _assign_tasks(runs: list[Run]) -> None:
+    """``Run.task``: the ``env.*`` keys whose values differ between the runs ("" when they all
+    train on one env)."""
+    keys = sorted({k for r in runs for k in r.config if k.startswith("env.")})
+    varying = [k for k in keys if len({repr(r.config.get(k)) for r in runs}) > 1]
+    for r in runs:
+        r.task = " ".join(f"{k.removeprefix('env.')}={r.config.get(k)}" for k in varying)
+
+
+def unfinished_note(runs: list[Run]) -> str:
+    """`` (k unfinished)`` when k of ``runs`` stopped before their ``total_frames``, else ""."""
+    n = sum(not r.finished for r in runs)
+    return f" ({n} unfinished)" if n else ""
 
 
 def groups_of(runs: list[Run]) -> dict[str, list[Run]]:
