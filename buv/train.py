@@ -17,12 +17,20 @@ Faults: Ctrl-C (SIGINT) or SIGTERM (Slurm's warning before a kill) writes ``last
 with 130 / 143; ``last.pt`` is also written every ``checkpoint.interval_frames`` frames and every
 ``checkpoint.interval_seconds``, so a SIGKILL loses at most that much. ``resume=<run dir or .pt>``
 continues exactly where the checkpoint stopped (same numbers as an uninterrupted run on CPU),
-dropping the rows of ``metrics.csv`` logged after it. A run dir is locked while a run uses it.
+dropping the rows of ``metrics.csv`` logged after it; a resume whose run dir lacks its
+``.hydra/`` or ``metrics.csv`` is refused, one whose ``best.pt`` is gone writes a new one at the
+next evaluation. Every other way a run ends early (a second Ctrl-C, Ctrl-C or SIGTERM during
+start-up, a failed write) prints what it left and the command that carries on: ``resume=`` when
+there is a ``last.pt``, else the same command into the same dir (a dir without ``last.pt`` holds
+nothing to resume and is reused). A run dir is locked while a run uses it, a sweep dir while a
+sweep does (``buv.training.rundir``).
 """
 
 from __future__ import annotations
 
 import logging
+import os
+import shlex
 import signal
 import sys
 import time
@@ -54,7 +62,13 @@ from buv.training.checkpoint import (
 )
 from buv.training.collect import WarmupPolicy, make_collector, make_train_env
 from buv.training.logging import MetricsCSV, MetricWindow, make_logger, run_name
-from buv.training.rundir import RunDirBusy, RunDirLock, check_fresh_run_dir, check_resume_config
+from buv.training.rundir import (
+    RunDirBusy,
+    RunDirLock,
+    check_fresh_run_dir,
+    check_resume_config,
+    quote_path,
+)
 
 log = logging.getLogger("buv.train")
 
@@ -144,6 +158,11 @@ def train(cfg: TrainConfig, run_dir: str | Path, checkpoint: dict | None = None,
         counters.update(restore_training_state(checkpoint, learner=learner, schedules=schedules,
                                                rb=rb, env=env, collector=collector,
                                                window=window, warmup=behaviour))
+    if checkpoint is not None and cfg.eval.enabled and counters["best_score"] is not None \
+            and not (run_dir / "checkpoints" / BEST).is_file():
+        log.warning("resume: %s is missing: the best score so far is forgotten and the next "
+                    "evaluation writes a new best.pt", run_dir / "checkpoints" / BEST)
+        counters["best_score"] = None
     if on_start is not None:
         on_start()
     if checkpoint is not None:
@@ -225,8 +244,8 @@ def train(cfg: TrainConfig, run_dir: str | Path, checkpoint: dict | None = None,
                 logger.progress(frames, **window.postfix)
                 if stop.signum is not None:
                     name = signal.Signals(stop.signum).name
-                    where = (f"saved {run_dir / 'checkpoints' / LAST}; continue with: python -m "
-                             f"buv.train resume={run_dir}" if cfg.checkpoint.enabled else
+                    where = (f"saved {run_dir / 'checkpoints' / LAST}; continue with: "
+                             f"{command(f'resume={quote_path(run_dir)}')}" if cfg.checkpoint.enabled else
                              "nothing saved (checkpoint.enabled=false)")
                     raise Interrupted(stop.signum, f"interrupted by {name} at {frames} frames: "
                                                    f"{where}")
@@ -282,25 +301,67 @@ def default_name(cfg: TrainConfig) -> str:
 
 
 # --- entry point ---------------------------------------------------------------------------------
-_WRITE_HYDRA_FILES = False  # set by cli(): Hydra is told not to write .hydra/, run() does
+def command(*overrides: str) -> str:
+    """The shell command that runs ``python -m buv.train`` with ``overrides`` (quoted for sh)."""
+    return shlex.join(["python", "-m", "buv.train", *overrides])
+
+
+def _override_value(arg: str) -> str:
+    """The value Hydra reads from ``key=value`` (quotes removed: ``resume='/a b/run'``)."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    try:
+        value = OverridesParser.create().parse_override(arg).value()
+    except Exception:  # Hydra's grammar error: Hydra itself reports it, with its message
+        return arg.split("=", 1)[1]
+    return str(value)
 
 
 def _resume_argv(argv: list[str]) -> list[str]:
     """``resume=<run dir or .pt in its checkpoints/>``: re-apply that run's overrides
     (``.hydra/overrides.yaml``) before the new ones and write into the same run dir, so the run
-    continues where it stopped."""
+    continues where it stopped; however the path is spelled (quoted, a trailing slash, a .pt).
+    A resume that cannot continue its run there raises ``ConfigError`` before Hydra starts."""
     res = [a for a in argv if a.startswith("resume=")]
-    if not res or "-m" in argv or "--multirun" in argv:
+    if not res:
         return argv
-    run_dir = run_dir_of(res[-1].split("=", 1)[1])
+    value = _override_value(res[-1])
+    if "-m" in argv or "--multirun" in argv:
+        raise ConfigError(f"resume={value!r} is not allowed with -m/--multirun: a sweep's jobs "
+                          "would all continue one run; resume each run on its own")
+    if not value or value in ("null", "None"):
+        return argv
+    target = Path(value).expanduser()
+    if not target.exists():
+        raise ConfigError(f"resume={value!r}: no such run dir or checkpoint file")
+    run_dir = run_dir_of(target)
     saved = run_dir / ".hydra" / "overrides.yaml"
+    last = run_dir / "checkpoints" / LAST
     if not saved.is_file():
-        return argv  # not a run dir: the loader reports it
+        has_run = last.is_file() or (run_dir / "metrics.csv").is_file()
+        if target.is_file() or last.is_file():
+            load_checkpoint(target)  # an empty or corrupt checkpoint: the more basic problem
+        raise ConfigError(
+            f"resume={value!r} is not allowed: {saved} is missing, so the run's overrides cannot "
+            "be re-applied and the run would continue under other settings"
+            + (f" (its checkpoint {last} exists: restore {run_dir / '.hydra'} from a backup, "
+               "or start a new run)" if has_run else
+               f" ({run_dir} is not a buv run dir: expected .hydra/, metrics.csv, "
+               "checkpoints/last.pt)"))
     import yaml
 
     old = [o for o in (yaml.safe_load(saved.read_text()) or []) if not o.startswith("resume=")]
-    extra = [] if any(a.startswith("hydra.run.dir=") for a in argv) else [f"hydra.run.dir={run_dir}"]
-    return [*old, *argv, *extra]
+    if target.is_dir() and not last.is_file():
+        raise ConfigError(
+            f"resume={value!r}: {run_dir} holds no checkpoint (checkpoints/{LAST}): the run "
+            "stopped before its first one, so there is nothing to resume. Start it over in the "
+            f"same dir with: {command(*old, f'hydra.run.dir={quote_path(run_dir)}')}")
+    given = [_override_value(a) for a in argv if a.startswith("hydra.run.dir=")]
+    if given and Path(given[-1]).expanduser().resolve() != run_dir:
+        raise ConfigError(f"hydra.run.dir={given[-1]!r} is not allowed with resume={value!r}: a "
+                          f"resumed run continues in its own dir, {run_dir}; to branch it, copy "
+                          "that dir and resume the copy")
+    return [*old, *argv, *([] if given else [f"hydra.run.dir={quote_path(run_dir)}"])]
 
 
 def _write_hydra_files(run_dir: Path, cfg) -> None:
@@ -329,27 +390,100 @@ def _fail(message: str, code: int, to_log: bool = True):
     raise SystemExit(code)
 
 
-def run(cfg, run_dir: Path) -> dict[str, float]:
-    """Validate, lock the run dir, check a resume against its checkpoint, then train."""
+def check_machine(cfg: TrainConfig) -> None:
+    """What the config asks of this machine: its device exists, its replay buffer fits."""
+    dev = torch.device(cfg.device)
+    if dev.type == "cuda" and not torch.cuda.is_available():
+        raise ConfigError(f"device={cfg.device!r} is not allowed here: torch sees no CUDA GPU "
+                          f"(torch {torch.__version__}, CUDA build {torch.version.cuda}); use "
+                          "device=cpu, or run where a GPU is visible")
+    if dev.type == "cuda" and (dev.index or 0) >= torch.cuda.device_count():
+        raise ConfigError(f"device={cfg.device!r} is not allowed here: torch sees "
+                          f"{torch.cuda.device_count()} GPU(s), cuda:0 to "
+                          f"cuda:{torch.cuda.device_count() - 1}")
+    if dev.type == "mps" and not torch.backends.mps.is_available():
+        raise ConfigError(f"device={cfg.device!r} is not allowed here: the MPS backend is not "
+                          "available; use device=cpu")
+    if dev.type == "cuda":
+        memory, where = torch.cuda.get_device_properties(dev.index or 0).total_memory, "GPU"
+    else:
+        memory, where = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"), "machine"
+    need = cfg.replay.size * TRANSITION_BYTES
+    if need > memory:
+        raise ConfigError(
+            f"replay.size={cfg.replay.size} is not allowed here: a buffer of that many "
+            f"transitions needs at least {need / 2**30:,.0f} GiB (~{TRANSITION_BYTES} bytes "
+            f"each), more than this {where}'s {memory / 2**30:,.0f} GiB; replay.size must be "
+            f"<= {memory // TRANSITION_BYTES}")
+
+
+# The replay keys' bytes per transition (float32 observation, action, PID action, next
+# observation, reward; bool flags; the n-step count): a lower bound, for check_machine.
+TRANSITION_BYTES = 4 * (6 + 2 + 2 + 6 + 1) + 4 + 8
+
+
+def run(cfg, run_dir: Path, on_start: Callable[[], None] | None = None) -> dict[str, float]:
+    """Validate, lock the run dir, check a resume against its checkpoint (and the run dir
+    against what it needs), then train; ``on_start`` runs when the run is known to start."""
     config = load_config(cfg)
+    check_machine(config)
     with RunDirLock(run_dir):
-        checkpoint = None
+        checkpoint, reused = None, False
         if config.resume:
             checkpoint = load_checkpoint(config.resume)
             check_resume_config(checkpoint, config, to_container(config))
-            if checkpoint["counters"].get("frames", 0) >= config.total_frames:
+            done = checkpoint["counters"].get("frames", 0)
+            if done and not (run_dir / "metrics.csv").is_file():
+                raise CheckpointError(
+                    f"resume={config.resume!r} is not allowed: {run_dir / 'metrics.csv'} is "
+                    f"missing, so the rows the run logged up to {done} frames are gone and the "
+                    "resumed run's metrics.csv would hold only the later ones. Restore it, or, "
+                    f"to continue without them, create an empty one (touch "
+                    f"{quote_path(run_dir / 'metrics.csv')}) and resume again")
+            if done >= config.total_frames:
                 log.info("resume=%s: the run already collected its total_frames=%d; nothing to "
                          "do (pass a larger total_frames to extend it)", config.resume,
                          config.total_frames)
         else:
-            check_fresh_run_dir(run_dir)
+            reused = check_fresh_run_dir(run_dir)
         fpb = config.collector.frames_per_batch
         if config.total_frames % fpb:
             log.info("total_frames=%d is not a multiple of collector.frames_per_batch=%d: the "
                      "run collects %d frames (whole batches)", config.total_frames, fpb,
                      -(-config.total_frames // fpb) * fpb)
-        write_hydra = partial(_write_hydra_files, run_dir, cfg) if _WRITE_HYDRA_FILES else None
-        return train(config, run_dir, checkpoint, on_start=write_hydra)
+
+        def start():
+            if reused:  # an earlier run stopped before its first checkpoint: nothing to continue
+                (run_dir / "metrics.csv").unlink()
+                log.info("%s held a run that stopped before its first checkpoint: starting over "
+                         "(its metrics.csv replaced)", run_dir)
+            if on_start is not None:
+                on_start()
+
+        return train(config, run_dir, checkpoint, on_start=start)
+
+
+class _Signalled(KeyboardInterrupt):
+    """SIGTERM outside the training loop (start-up), raised like Ctrl-C's KeyboardInterrupt."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _raise_signalled(signum, frame):
+    raise _Signalled(signum)
+
+
+def _state_of(run_dir: Path, overrides: list[str]) -> str:
+    """What a run that ended early left in ``run_dir``, and the command that carries on."""
+    if (run_dir / "checkpoints" / LAST).is_file():
+        return (f"its last checkpoint, {run_dir / 'checkpoints' / LAST}, is intact; continue with: "
+                f"{command(f'resume={quote_path(run_dir)}')}")
+    again = command(*overrides, f"hydra.run.dir={quote_path(run_dir)}")
+    if (run_dir / "metrics.csv").exists() or (run_dir / ".hydra").exists():
+        return f"no checkpoint was written yet, nothing to resume; start it over with: {again}"
+    return f"nothing of the run was written; start it with: {again}"
 
 
 def _hydra_main():
@@ -359,15 +493,39 @@ def _hydra_main():
 
     @hydra.main(version_base="1.3", config_path="../conf", config_name="config")
     def main(cfg: DictConfig) -> float:
-        torch.set_num_threads(int(cfg.get("num_threads", 1)))
+        global _job_started
+        _job_started = True
+        n = cfg.get("num_threads", 1)
+        if isinstance(n, int) and n >= 1:  # else load_config refuses it, naming the key
+            torch.set_num_threads(n)
+        hc = HydraConfig.get()
+        run_dir = Path(hc.runtime.output_dir)
+        overrides = [o for o in hc.overrides.task if not o.startswith("resume=")]
+        # .hydra/ is ours to write once the run starts (cli() told Hydra not to): a refused
+        # run, or a sweep refused by its lock, leaves every run's files as they were
+        write = partial(_write_hydra_files, run_dir, cfg) if hc.output_subdir is None else None
         try:
-            result = run(cfg, Path(HydraConfig.get().runtime.output_dir))
+            old_term = signal.signal(signal.SIGTERM, _raise_signalled)  # start-up: like Ctrl-C
+        except ValueError:  # not the main thread (a launcher's worker): leave signals alone
+            old_term = None
+        try:
+            result = run(cfg, run_dir, on_start=write)
         except (ConfigError, CheckpointError, RunDirBusy) as err:
             _fail(f"error: {err}", 2, to_log=False)
         except (TrainingDiverged, NonFiniteStateError) as err:
             _fail(f"error: {err}", 1)
         except Interrupted as stop:
             _fail(str(stop), stop.exit_code)
+        except KeyboardInterrupt as err:  # a second Ctrl-C, or one during start-up
+            signum = getattr(err, "signum", signal.SIGINT)
+            _fail(f"interrupted by {signal.Signals(signum).name} before a checkpoint could be "
+                  f"saved: {_state_of(run_dir, overrides)}", 128 + signum)
+        except OSError as err:  # a full disk, a file-size limit, a dir made read-only
+            _fail(f"error: writing the run failed: {err}. Once that is fixed: "
+                  f"{_state_of(run_dir, overrides)}", 1)
+        finally:
+            if old_term is not None:
+                signal.signal(signal.SIGTERM, old_term)
         return result.get("eval/success_rate", float("nan"))
 
     return main
@@ -375,17 +533,27 @@ def _hydra_main():
 
 def cli() -> None:
     """The command line (``python -m buv.train``; point a console script here): a resume
-    re-applies its run's overrides, and a single run's ``.hydra/`` is written by ``run`` once the
-    run is known to start, not by Hydra up front."""
-    global _WRITE_HYDRA_FILES
-    sys.argv = [sys.argv[0], *_resume_argv(sys.argv[1:])]
-    flags = ("-m", "--multirun", "-sc", "--shell-completion", "-h", "--help", "--hydra-help",
-             "-i", "--info")
+    re-applies its run's overrides, and ``.hydra/`` is written by ``run`` once the run is known
+    to start, not by Hydra up front (``hydra.output_subdir=null``)."""
+    try:
+        sys.argv = [sys.argv[0], *_resume_argv(sys.argv[1:])]
+    except (ConfigError, CheckpointError) as err:
+        print(f"error: {err}", file=sys.stderr, flush=True)
+        raise SystemExit(2) from None
+    flags = ("-sc", "--shell-completion", "-h", "--help", "--hydra-help", "-i", "--info")
     if not any(a in flags for a in sys.argv[1:]) and not any(
             a.startswith("hydra.output_subdir=") for a in sys.argv[1:]):
         sys.argv.append("hydra.output_subdir=null")
-        _WRITE_HYDRA_FILES = True
-    _hydra_main()()
+    try:
+        _hydra_main()()
+    except KeyboardInterrupt:  # outside the job: Hydra composing, or exiting after a message
+        if not _job_started:
+            print("interrupted before the run started: nothing was written; run the command "
+                  "again", file=sys.stderr, flush=True)
+        raise SystemExit(130) from None
+
+
+_job_started = False  # set by the job: a Ctrl-C outside it then comes after its own message
 
 
 if __name__ == "__main__":

@@ -43,3 +43,6 @@ hydra:
     subdir: ${hydra.job.num}
   job:
     chdir: false
+  callbacks:  # before Hydra writes anything: a writable run dir, one sweep per sweep dir
+    run_dir:
+      _target_: buv.training.rundir.RunDirCallback

@@ -8,8 +8,14 @@ and what is allowed, or works; nothing a refused command does touches another ru
 from __future__ import annotations
 
 import math
+import os
+import resource
+import shlex
 import shutil
+import signal
+import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -18,9 +24,10 @@ import torch
 import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from test_faults import logged_frames, start_train, wait_for
 from test_train_e2e import ROOT, TINY, ok, run_train
 
-from buv.training.checkpoint import BEST
+from buv.training.checkpoint import BEST, LAST, load_checkpoint
 
 QUIET = [*TINY, "logger=csv", "eval.pid_baseline=false"]
 LONG = [*QUIET, "total_frames=100000"]
@@ -54,6 +61,192 @@ def copy_run(trained: Path, dest: Path) -> Path:
     return dest
 
 
+# --- finding 1: a refused concurrent sweep ---------------------------------------------------
+def test_a_refused_concurrent_sweep_touches_nothing_of_the_running_one(tmp_path):
+    sweep = tmp_path / "sweep"
+    args = ["-m", "hydra/launcher=basic", *LONG, "seed=0,1", f"hydra.sweep.dir={sweep}"]
+    first = start_train(*args)
+    try:
+        wait_for(lambda: logged_frames(sweep / "0") > 0, first, timeout=300)
+        before = snapshot(sweep)
+        second = run_train(*args, "algo=td3", timeout=300)
+        refused(second, f"sweep dir {sweep} is in use by another sweep")
+        assert first.poll() is None
+        after = snapshot(sweep)
+        assert {p: after[p] for p in before if p.suffix == ".yaml"} == {
+            p: b for p, b in before.items() if p.suffix == ".yaml"}
+        assert "name: ddpg" in (sweep / "0" / ".hydra" / "config.yaml").read_text()
+    finally:
+        first.send_signal(signal.SIGINT)
+        _, err = first.communicate(timeout=300)
+    assert first.returncode == 130 and "Traceback" not in err
+    assert load_checkpoint(sweep / "0")["algo"] == "ddpg"
+    # the stopped sweep's dir is not reused by a new sweep either: its runs are resumable
+    multirun = (sweep / "multirun.yaml").read_bytes()
+    third = run_train(*args, timeout=300)
+    refused(third, "it holds an earlier sweep's runs (0)", f"resume={sweep / '0'}")
+    assert (sweep / "multirun.yaml").read_bytes() == multirun
+
+
+# --- finding 2: resume, however the path is spelled; damaged run dirs --------------------------
+def test_resume_spellings_all_continue_in_the_run_dir_with_its_overrides(trained, tmp_path):
+    from buv.train import _resume_argv
+
+    run_dir = copy_run(trained, tmp_path / "p7 dir" / "run 1")
+    saved = yaml.safe_load((run_dir / ".hydra" / "overrides.yaml").read_text())
+    want = f"hydra.run.dir='{run_dir}'"
+    for spelling in (f"resume='{run_dir}'", f'resume="{run_dir}/"', f"resume='{run_dir}/checkpoints'",
+                     f"resume='{run_dir}/checkpoints/{LAST}'", f"resume='{run_dir}/checkpoints/{BEST}'"):
+        argv = _resume_argv([spelling, "total_frames=224"])
+        assert argv == [*saved, spelling, "total_frames=224", want], spelling
+    # through the command a user types: the run goes on in its own dir, with its own logger
+    proc = ok(run_train(f"resume='{run_dir}/'", "total_frames=224"))
+    assert load_checkpoint(run_dir)["counters"]["frames"] == 224
+    assert logged_frames(run_dir) == 224 and "resumed from" in proc.stderr + proc.stdout
+    assert not (run_dir / "wandb").exists()  # logger=csv re-applied, not the default wandb
+
+
+def test_resume_of_a_damaged_run_dir_is_refused_before_hydra_starts(trained, tmp_path):
+    from buv.train import ConfigError, _resume_argv
+
+    no_hydra = copy_run(trained, tmp_path / "no_hydra")
+    shutil.rmtree(no_hydra / ".hydra")
+    with pytest.raises(ConfigError, match=r"overrides.yaml is missing, so the run's overrides"):
+        _resume_argv([f"resume={no_hydra}"])
+    with pytest.raises(ConfigError, match="no such run dir or checkpoint file"):
+        _resume_argv([f"resume={tmp_path / 'nope'}"])
+    with pytest.raises(ConfigError, match="is not allowed with -m"):
+        _resume_argv(["-m", f"resume={trained}"])
+    with pytest.raises(ConfigError, match="a resumed run continues in its own dir"):
+        _resume_argv([f"resume={trained}", f"hydra.run.dir={tmp_path / 'elsewhere'}"])
+    no_ckpt = copy_run(trained, tmp_path / "no_ckpt")
+    shutil.rmtree(no_ckpt / "checkpoints")
+    with pytest.raises(ConfigError, match="holds no checkpoint") as err:
+        _resume_argv([f"resume={no_ckpt}"])
+    assert "Start it over in the same dir with: python -m buv.train num_envs=4" in str(err.value)
+    assert str(err.value).endswith(f"hydra.run.dir={no_ckpt}")
+    files = snapshot(no_hydra)
+    proc = run_train(f"resume={no_hydra}", timeout=120)
+    refused(proc, "overrides.yaml is missing")
+    assert snapshot(no_hydra) == files
+
+
+def test_resume_without_metrics_csv_is_refused_and_without_best_pt_writes_a_new_one(trained,
+                                                                                    tmp_path):
+    run_dir = copy_run(trained, tmp_path / "run")
+    (run_dir / "metrics.csv").unlink()
+    (run_dir / "checkpoints" / BEST).unlink()
+    files = snapshot(run_dir)
+    refused(run_train(f"resume={run_dir}", "total_frames=288", timeout=120),
+            "metrics.csv is missing, so the rows the run logged up to 192 frames are gone")
+    assert snapshot(run_dir) == files
+    (run_dir / "metrics.csv").touch()  # what the message says to do to continue without them
+    proc = ok(run_train(f"resume={run_dir}", "total_frames=288"))
+    assert "best.pt is missing" in proc.stderr + proc.stdout
+    assert load_checkpoint(run_dir / "checkpoints" / BEST)["counters"]["frames"] == 288
+
+
+# --- finding 3: every way a run ends leaves it resumable or reusable, and says how ---------------
+def test_a_kill_before_the_first_checkpoint_leaves_a_dir_the_printed_command_reuses(trained,
+                                                                                   tmp_path):
+    run_dir = tmp_path / "run"
+    proc = start_train(*LONG, "checkpoint.interval_frames=100000", "eval.interval_frames=100000",
+                       f"hydra.run.dir={run_dir}")
+    wait_for(lambda: logged_frames(run_dir) > 0, proc, timeout=300)
+    proc.kill()
+    proc.communicate()
+    assert not (run_dir / "checkpoints" / LAST).exists()
+    err = refused(run_train(f"resume={run_dir}", timeout=120), "holds no checkpoint")
+    again = shlex.split(err.split("Start it over in the same dir with: ")[1].strip())
+    assert again[:3] == ["python", "-m", "buv.train"]
+    proc = ok(run_train(*again[3:], "total_frames=192", "checkpoint.interval_frames=96",
+                        "eval.interval_frames=96"))
+    assert "starting over (its metrics.csv replaced)" in proc.stderr + proc.stdout
+    assert load_checkpoint(run_dir)["counters"]["frames"] == 192
+    assert len(_frames_column(run_dir)) == len(_frames_column(trained))  # the killed run's rows gone
+
+
+def _frames_column(run_dir: Path) -> list[str]:
+    import csv
+
+    with (run_dir / "metrics.csv").open(newline="") as f:
+        return [r["frames"] for r in csv.DictReader(f)]
+
+
+def test_ctrl_c_twice_and_ctrl_c_during_start_up_say_which_command_carries_on(tmp_path):
+    from buv.training.rundir import check_fresh_run_dir
+
+    run_dir = tmp_path / "twice"
+    proc = start_train(*LONG, f"hydra.run.dir={run_dir}")
+    wait_for(lambda: logged_frames(run_dir) > 0, proc, timeout=300)
+    proc.send_signal(signal.SIGINT)
+    time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)  # within a second: the second aborts the save
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 130 and "Traceback" not in err, err[-3000:]
+    if (run_dir / "checkpoints" / LAST).is_file():
+        assert f"resume={run_dir}" in err
+        load_checkpoint(run_dir)
+    else:
+        assert "start it over with: python -m buv.train" in err
+        assert check_fresh_run_dir(run_dir)  # reusable
+    start_dir = tmp_path / "start"
+    proc = start_train(*LONG, "eval.validation_starts=512", "eval.pid_baseline=true",
+                       f"hydra.run.dir={start_dir}")
+    wait_for(lambda: (start_dir / "train.log").exists(), proc, timeout=300)
+    proc.send_signal(signal.SIGINT)  # while it builds the envs and evaluates the PID baseline
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 130 and "Traceback" not in err, err[-3000:]
+    assert ("interrupted" in err and "python -m buv.train" in err) or \
+        "interrupted before the run started" in err
+    check_fresh_run_dir(start_dir)  # not refused: a new run may use the dir
+
+
+def test_a_failed_checkpoint_write_says_what_is_intact_and_how_to_go_on(tmp_path):
+    run_dir = tmp_path / "run"
+    limit = 200_000  # [bytes] metrics.csv and .hydra fit; a checkpoint (~1.6 MB) does not
+
+    def small_files():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    env = {**os.environ, "WANDB_MODE": "offline", "HYDRA_FULL_ERROR": "0", "OMP_NUM_THREADS": "1"}
+    proc = subprocess.run([sys.executable, "-m", "buv.train", *QUIET, f"hydra.run.dir={run_dir}"],
+                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=300,
+                          preexec_fn=small_files)
+    err = refused(proc, "error: writing the run failed: could not write checkpoint", code=1)
+    assert "a file-size limit (ulimit -f) of 195 KiB" in err
+    assert "Once that is fixed: no checkpoint was written yet, nothing to resume; start it over " \
+           "with: python -m buv.train num_envs=4" in err
+    assert not list((run_dir / "checkpoints").glob("*.tmp"))
+
+
+# --- findings 4 and 6: refused through the command, before anything is written -------------------
+CLI_REFUSALS = [
+    (["env.task.start.mode=fixed", "env.task.start.fixed_mm=[[-500.0,0.0]]"],
+     "env.task.start.fixed_mm=[[-500.0, 0.0]] is not allowed: every fixed start must see the "
+     "target"),
+    (["num_threads=0"], "num_threads=0 is not allowed: num_threads must be an integer >= 1"),
+    (["replay.size=1000000000000"], "replay.size=1000000000000 is not allowed here"),
+    pytest.param(["device=cuda"], "device='cuda' is not allowed here: torch sees no CUDA GPU",
+                 marks=pytest.mark.skipif(torch.cuda.is_available(), reason="a GPU is visible")),
+]
+
+
+@pytest.mark.parametrize(("overrides", "message"), CLI_REFUSALS)
+def test_impossible_configs_are_refused_before_anything_is_written(tmp_path, overrides, message):
+    run_dir = tmp_path / "run"
+    refused(run_train(*QUIET, *overrides, f"hydra.run.dir={run_dir}", timeout=120), message)
+    assert not (run_dir / ".hydra").exists() and not (run_dir / "metrics.csv").exists()
+
+
+def test_a_run_dir_that_cannot_be_written_is_refused_by_name(tmp_path):
+    (tmp_path / "file").write_text("")
+    bad = tmp_path / "file" / "run"  # as root a chmod'ed dir stays writable; a file never is
+    refused(run_train(*QUIET, f"hydra.run.dir={bad}", timeout=120),
+            f"hydra.run.dir='{bad}' is not allowed: hydra.run.dir must be a dir this user can "
+            "create and write")
+
+
 def test_start_ranges_the_camera_cannot_see_are_refused_and_the_defaults_are_not(tmp_path):
     import buv
     from buv.validation import ConfigError
@@ -80,6 +273,18 @@ def test_a_fixed_start_is_accepted_exactly_when_its_first_observation_sees_the_t
         assert "every fixed start must see the target" in str(err)
         return
     assert bool(env.reset()["in_view"].all())
+
+
+def test_machine_checks_name_the_value_and_the_limit():
+    from buv.config import load_config
+    from buv.train import ConfigError, check_machine
+
+    check_machine(load_config({}))
+    with pytest.raises(ConfigError, match=r"replay.size=10000000000 is not allowed here: .* GiB"):
+        check_machine(load_config({"replay": {"size": 10**10}}))
+    if not torch.cuda.is_available():
+        with pytest.raises(ConfigError, match="device='cuda:1' is not allowed here"):
+            check_machine(load_config({"device": "cuda:1"}))
 
 
 # --- the gymnasium env and make_env -----------------------------------------------------------

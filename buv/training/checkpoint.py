@@ -16,6 +16,7 @@ truncated or foreign file raises ``CheckpointError`` naming it.
 from __future__ import annotations
 
 import os
+import shutil
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -26,6 +27,11 @@ import torch
 from tensordict import TensorDict
 from torchrl.data.replay_buffers.samplers import PrioritizedSampler
 
+try:
+    import resource
+except ImportError:  # not POSIX: no file-size limit to report
+    resource = None
+
 FORMAT = "buv-train-checkpoint"
 VERSION = 2  # 2: exact resume (replay priorities, env in-flight state, metric window)
 READABLE = (1, 2)  # versions whose actor and counters load; only VERSION resumes
@@ -34,6 +40,21 @@ LAST, BEST, NONFINITE = "last.pt", "best.pt", "nonfinite.pt"
 
 class CheckpointError(ValueError):
     """A checkpoint that is missing, unreadable, not one of ours or not for this run."""
+
+
+class CheckpointWriteError(OSError):
+    """A checkpoint could not be written (the earlier file of that name is intact)."""
+
+
+def _write_limits(folder: Path) -> str:
+    """The free space under ``folder`` and the process's file-size limit, for a failed write."""
+    free = shutil.disk_usage(folder).free
+    out = f"{free / 2**30:.1f} GiB free on its disk"
+    if resource is not None:
+        soft = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
+        if soft != resource.RLIM_INFINITY:
+            out += f", a file-size limit (ulimit -f) of {soft / 2**10:.0f} KiB"
+    return out
 
 
 def _remove_orphans(path: Path) -> None:
@@ -57,6 +78,11 @@ def save_checkpoint(path: str | os.PathLike, state: dict[str, Any]) -> Path:
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
+    except (OSError, RuntimeError) as err:  # torch's zip writer reports a failed write as a RuntimeError
+        Path(tmp).unlink(missing_ok=True)
+        first = (str(err).strip().splitlines() or [""])[0][:200]
+        raise CheckpointWriteError(f"could not write checkpoint {path} ({type(err).__name__}: "
+                                   f"{first}; {_write_limits(path.parent)})") from err
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise

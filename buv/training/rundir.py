@@ -3,14 +3,21 @@
 ``RunDirLock`` takes an exclusive ``flock`` on ``<run>/.lock`` for the life of the run (the
 kernel drops it when the process dies, even by SIGKILL, so a stale lock never blocks a resume).
 ``check_resume_config`` refuses, before anything is written, a resume whose config contradicts
-the run it continues, and a fresh run into a dir that already holds one.
+the run it continues, and a fresh run into a dir that already holds one. ``RunDirCallback`` (a
+``hydra.callbacks`` entry of ``conf/config.yaml``) runs before Hydra writes anything: it refuses
+a run dir that cannot be written, and locks a sweep dir for the whole sweep, so that a second
+sweep into it is refused before it touches the first one's ``multirun.yaml`` or runs.
 """
 
 from __future__ import annotations
 
 import os
+import shlex
+import sys
 from pathlib import Path
 from typing import Any
+
+from hydra.experimental.callback import Callback
 
 from buv.validation import ConfigError
 
@@ -32,9 +39,12 @@ class RunDirBusy(RuntimeError):
 class RunDirLock:
     """``with RunDirLock(run_dir): ...``: fail at once if another process holds ``run_dir``."""
 
-    def __init__(self, run_dir: str | os.PathLike):
+    def __init__(self, run_dir: str | os.PathLike, name: str = ".lock", what: str = "run dir",
+                 holder: str = "training process", key: str = "hydra.run.dir",
+                 why: str = "two runs in one dir would mix their metrics and checkpoints"):
         self.run_dir = Path(run_dir)
-        self.path = self.run_dir / ".lock"
+        self.path = self.run_dir / name
+        self.what, self.holder, self.key, self.why = what, holder, key, why
         self._fd: int | None = None
 
     def __enter__(self) -> RunDirLock:
@@ -47,9 +57,9 @@ class RunDirLock:
                 holder = os.read(fd, 64).decode(errors="replace").strip() or "?"
                 os.close(fd)
                 raise RunDirBusy(
-                    f"run dir {self.run_dir} is in use by another training process (pid "
-                    f"{holder}): two runs in one dir would mix their metrics and checkpoints. "
-                    "Wait for it to finish, or give this run its own hydra.run.dir") from None
+                    f"{self.what} {self.run_dir} is in use by another {self.holder} (pid "
+                    f"{holder}): {self.why}. Wait for it to finish, or give this "
+                    f"{self.key.split('.')[1]} its own {self.key}") from None
         os.ftruncate(fd, 0)
         os.write(fd, str(os.getpid()).encode())
         self._fd = fd
@@ -71,15 +81,87 @@ def _flat(d: Any, prefix: str = "") -> dict[str, Any]:
     return {k.rstrip("."): v for k, v in out.items()}
 
 
-def check_fresh_run_dir(run_dir: str | os.PathLike) -> None:
-    """A new run must not write into a dir that already holds a run."""
+def check_fresh_run_dir(run_dir: str | os.PathLike) -> bool:
+    """A new run must not write into a dir that already holds a run it could continue (a
+    ``checkpoints/last.pt``). A dir whose run stopped before its first checkpoint (a
+    ``metrics.csv``, no ``last.pt``) holds nothing to resume: it is reused, and ``True`` says so
+    (the caller starts its ``metrics.csv`` afresh)."""
     run_dir = Path(run_dir)
-    found = [p.name for p in (run_dir / "checkpoints" / "last.pt", run_dir / "metrics.csv")
-             if p.exists()]
-    if found:
+    if (run_dir / "checkpoints" / "last.pt").exists():
         raise ConfigError(f"hydra.run.dir={str(run_dir)!r} is not allowed: hydra.run.dir must "
-                          f"be a dir without a run in it (it holds {', '.join(found)}); continue "
-                          f"that run with resume={run_dir}, or choose another dir")
+                          f"be a dir without a run in it (it holds checkpoints/last.pt); continue "
+                          f"that run with {shlex.quote(f'resume={quote_path(run_dir)}')}, or "
+                          "choose another dir")
+    return (run_dir / "metrics.csv").exists()
+
+
+def quote_path(path: str | os.PathLike) -> str:
+    """``path`` as a Hydra override value: quoted when Hydra's grammar would split or read it
+    (spaces, brackets, quotes); ``resume=<this>`` then reaches the config as ``path``."""
+    s = str(path)
+    if all(c.isalnum() or c in "/._-~+@%:" for c in s):
+        return s
+    if "'" in s or "\\" in s:
+        raise ConfigError(f"path {s!r} is not allowed: a run dir for buv.train must not contain "
+                          "a quote or a backslash (Hydra's override grammar cannot pass it back)")
+    return f"'{s}'"
+
+
+def _refuse(message: str) -> None:
+    """Print ``message`` and exit 2: a Hydra callback's way to stop a run before Hydra writes
+    anything (``SystemExit`` passes Hydra's exception handling untouched)."""
+    print(f"error: {message}", file=sys.stderr, flush=True)
+    raise SystemExit(2)
+
+
+def _check_writable(key: str, path: Path) -> None:
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / ".buv-write-test"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as err:
+        _refuse(f"{key}={str(path)!r} is not allowed: {key} must be a dir this user can create "
+                f"and write ({err.strerror or err}); choose another {key}")
+
+
+class RunDirCallback(Callback):
+    """Hydra callback (``conf/config.yaml``, ``hydra.callbacks``): before a run, its run dir is
+    writable; before a sweep, its sweep dir is writable, not in use by another sweep, and holds
+    no earlier sweep's runs (a run with ``checkpoints/last.pt``). The sweep dir stays locked
+    until the sweep ends (or its process dies)."""
+
+    def __init__(self):
+        self._sweep_lock: RunDirLock | None = None
+
+    def on_run_start(self, config, **kwargs) -> None:
+        _check_writable("hydra.run.dir", Path(str(config.hydra.run.dir)))
+
+    def on_multirun_start(self, config, **kwargs) -> None:
+        sweep = Path(str(config.hydra.sweep.dir))
+        _check_writable("hydra.sweep.dir", sweep)
+        lock = RunDirLock(sweep, ".sweep.lock", "sweep dir", "sweep", "hydra.sweep.dir",
+                          "two sweeps in one dir would overwrite each other's multirun.yaml and "
+                          "runs")
+        try:
+            lock.__enter__()
+        except RunDirBusy as err:
+            _refuse(str(err))
+        runs = sorted(p.parent.parent.relative_to(sweep).as_posix()
+                      for p in sweep.glob("**/checkpoints/last.pt"))
+        if runs:
+            lock.__exit__()
+            _refuse(f"hydra.sweep.dir={str(sweep)!r} is not allowed: it holds an earlier "
+                    f"sweep's runs ({', '.join(runs[:5])}{', ...' if len(runs) > 5 else ''}); "
+                    f"continue one with {shlex.quote(f'resume={quote_path(sweep / runs[0])}')}, "
+                    "or choose another "
+                    "hydra.sweep.dir")
+        self._sweep_lock = lock
+
+    def on_multirun_end(self, config, **kwargs) -> None:
+        if self._sweep_lock is not None:
+            self._sweep_lock.__exit__()
+            self._sweep_lock = None
 
 
 def check_resume_config(checkpoint: dict, cfg, config: dict) -> None:
