@@ -106,6 +106,19 @@ def test_resume_spellings_all_continue_in_the_run_dir_with_its_overrides(trained
     assert not (run_dir / "wandb").exists()  # logger=csv re-applied, not the default wandb
 
 
+@settings(max_examples=200, deadline=None)
+@given(path=st.text(st.characters(codec="utf-8", exclude_characters="'\\$\x00",
+                                  exclude_categories=("Cc", "Cs")), min_size=1, max_size=40))
+def test_a_quoted_path_reaches_the_config_as_it_was(path):
+    """Whatever a run dir is called, resume=<quote_path(dir)> (what the messages print and
+    _resume_argv passes back as hydra.run.dir) is read by Hydra as that very path."""
+    from buv.train import _override_value
+    from buv.training.rundir import quote_path
+
+    assert _override_value(f"resume={quote_path(path)}") == path
+    assert _override_value(f"hydra.run.dir={quote_path('/' + path)}") == "/" + path
+
+
 def test_resume_of_a_damaged_run_dir_is_refused_before_hydra_starts(trained, tmp_path):
     from buv.train import ConfigError, _resume_argv
 
