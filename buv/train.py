@@ -335,6 +335,10 @@ def _resume_argv(argv: list[str]) -> list[str]:
     if not target.exists():
         raise ConfigError(f"resume={value!r}: no such run dir or checkpoint file")
     run_dir = run_dir_of(target)
+    if _override_value(f"hydra.run.dir={quote_path(run_dir)}") != str(run_dir):
+        raise ConfigError(f"resume={value!r} is not allowed: the run dir {str(run_dir)!r} holds "
+                          "both kinds of quote, a backslash or '${', which Hydra's override "
+                          "grammar cannot pass back as hydra.run.dir; rename the dir")
     saved = run_dir / ".hydra" / "overrides.yaml"
     last = run_dir / "checkpoints" / LAST
     if not saved.is_file():

@@ -107,11 +107,13 @@ def test_resume_spellings_all_continue_in_the_run_dir_with_its_overrides(trained
 
 
 @settings(max_examples=200, deadline=None)
-@given(path=st.text(st.characters(codec="utf-8", exclude_characters="'\\$\x00",
-                                  exclude_categories=("Cc", "Cs")), min_size=1, max_size=40))
+@given(path=st.text(st.characters(codec="utf-8", exclude_characters="\\$\x00",
+                                  exclude_categories=("Cc", "Cs")), min_size=1, max_size=40)
+       .filter(lambda p: not ("'" in p and '"' in p)))
 def test_a_quoted_path_reaches_the_config_as_it_was(path):
-    """Whatever a run dir is called, resume=<quote_path(dir)> (what the messages print and
-    _resume_argv passes back as hydra.run.dir) is read by Hydra as that very path."""
+    """Whatever a run dir is called (bar both quotes, a backslash, a $), resume=<quote_path(dir)>
+    (what the messages print and _resume_argv passes back as hydra.run.dir) is read by Hydra as
+    that very path."""
     from buv.train import _override_value
     from buv.training.rundir import quote_path
 

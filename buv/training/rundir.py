@@ -97,14 +97,12 @@ def check_fresh_run_dir(run_dir: str | os.PathLike) -> bool:
 
 def quote_path(path: str | os.PathLike) -> str:
     """``path`` as a Hydra override value: quoted when Hydra's grammar would split or read it
-    (spaces, brackets, quotes); ``resume=<this>`` then reaches the config as ``path``."""
+    (spaces, brackets, commas), so ``resume=<this>`` reaches the config as ``path``. (A path with
+    both kinds of quote, a backslash or ``${`` cannot be passed through Hydra at all.)"""
     s = str(path)
-    if all(c.isalnum() or c in "/._-~+@%:" for c in s):
-        return s
-    if "'" in s or "\\" in s:
-        raise ConfigError(f"path {s!r} is not allowed: a run dir for buv.train must not contain "
-                          "a quote or a backslash (Hydra's override grammar cannot pass it back)")
-    return f"'{s}'"
+    if s.startswith("/") and all(c.isalnum() or c in "/._-~+@%:" for c in s):
+        return s  # unquoted only where Hydra cannot read a number, a bool or null
+    return f"'{s}'" if "'" not in s else f'"{s}"'
 
 
 def _refuse(message: str) -> None:
