@@ -29,7 +29,6 @@ sweep does (``buv.training.rundir``).
 from __future__ import annotations
 
 import logging
-import os
 import shlex
 import signal
 import sys
@@ -62,6 +61,7 @@ from buv.training.checkpoint import (
 )
 from buv.training.collect import WarmupPolicy, make_collector, make_train_env
 from buv.training.logging import MetricsCSV, MetricWindow, make_logger, run_name
+from buv.training.machine import check_machine
 from buv.training.rundir import (
     RunDirBusy,
     RunDirLock,
@@ -392,38 +392,6 @@ def _fail(message: str, code: int, to_log: bool = True):
                 h.handle(record)
     print(message, file=sys.stderr, flush=True)
     raise SystemExit(code)
-
-
-def check_machine(cfg: TrainConfig) -> None:
-    """What the config asks of this machine: its device exists, its replay buffer fits."""
-    dev = torch.device(cfg.device)
-    if dev.type == "cuda" and not torch.cuda.is_available():
-        raise ConfigError(f"device={cfg.device!r} is not allowed here: torch sees no CUDA GPU "
-                          f"(torch {torch.__version__}, CUDA build {torch.version.cuda}); use "
-                          "device=cpu, or run where a GPU is visible")
-    if dev.type == "cuda" and (dev.index or 0) >= torch.cuda.device_count():
-        raise ConfigError(f"device={cfg.device!r} is not allowed here: torch sees "
-                          f"{torch.cuda.device_count()} GPU(s), cuda:0 to "
-                          f"cuda:{torch.cuda.device_count() - 1}")
-    if dev.type == "mps" and not torch.backends.mps.is_available():
-        raise ConfigError(f"device={cfg.device!r} is not allowed here: the MPS backend is not "
-                          "available; use device=cpu")
-    if dev.type == "cuda":
-        memory, where = torch.cuda.get_device_properties(dev.index or 0).total_memory, "GPU"
-    else:
-        memory, where = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"), "machine"
-    need = cfg.replay.size * TRANSITION_BYTES
-    if need > memory:
-        raise ConfigError(
-            f"replay.size={cfg.replay.size} is not allowed here: a buffer of that many "
-            f"transitions needs at least {need / 2**30:,.0f} GiB (~{TRANSITION_BYTES} bytes "
-            f"each), more than this {where}'s {memory / 2**30:,.0f} GiB; replay.size must be "
-            f"<= {memory // TRANSITION_BYTES}")
-
-
-# The replay keys' bytes per transition (float32 observation, action, PID action, next
-# observation, reward; bool flags; the n-step count): a lower bound, for check_machine.
-TRANSITION_BYTES = 4 * (6 + 2 + 2 + 6 + 1) + 4 + 8
 
 
 def run(cfg, run_dir: Path, on_start: Callable[[], None] | None = None) -> dict[str, float]:

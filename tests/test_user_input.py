@@ -292,7 +292,7 @@ def test_a_fixed_start_is_accepted_exactly_when_its_first_observation_sees_the_t
 
 def test_machine_checks_name_the_value_and_the_limit():
     from buv.config import load_config
-    from buv.train import ConfigError, check_machine
+    from buv.training.machine import ConfigError, check_machine
 
     check_machine(load_config({}))
     with pytest.raises(ConfigError, match=r"replay.size=10000000000 is not allowed here: .* GiB"):

@@ -1,0 +1,48 @@
+"""What a training config asks of the machine it runs on: a device torch sees, and memory for
+the replay buffer. Checked before anything is built (``buv.train.run``), not in
+``TrainConfig.validate``: a checkpoint's config written on a GPU machine must still load on a
+laptop (``buv.load_policy``).
+
+(Its own module: ``python -m buv.train``'s functions are pickled by value for joblib / submitit
+workers, and torch's ``backends.mps`` module cannot be pickled.)
+"""
+
+from __future__ import annotations
+
+import os
+
+import torch
+
+from buv.validation import ConfigError
+
+
+def check_machine(cfg) -> None:
+    """What the config asks of this machine: its device exists, its replay buffer fits."""
+    dev = torch.device(cfg.device)
+    if dev.type == "cuda" and not torch.cuda.is_available():
+        raise ConfigError(f"device={cfg.device!r} is not allowed here: torch sees no CUDA GPU "
+                          f"(torch {torch.__version__}, CUDA build {torch.version.cuda}); use "
+                          "device=cpu, or run where a GPU is visible")
+    if dev.type == "cuda" and (dev.index or 0) >= torch.cuda.device_count():
+        raise ConfigError(f"device={cfg.device!r} is not allowed here: torch sees "
+                          f"{torch.cuda.device_count()} GPU(s), cuda:0 to "
+                          f"cuda:{torch.cuda.device_count() - 1}")
+    if dev.type == "mps" and not torch.backends.mps.is_available():
+        raise ConfigError(f"device={cfg.device!r} is not allowed here: the MPS backend is not "
+                          "available; use device=cpu")
+    if dev.type == "cuda":
+        memory, where = torch.cuda.get_device_properties(dev.index or 0).total_memory, "GPU"
+    else:
+        memory, where = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"), "machine"
+    need = cfg.replay.size * TRANSITION_BYTES
+    if need > memory:
+        raise ConfigError(
+            f"replay.size={cfg.replay.size} is not allowed here: a buffer of that many "
+            f"transitions needs at least {need / 2**30:,.0f} GiB (~{TRANSITION_BYTES} bytes "
+            f"each), more than this {where}'s {memory / 2**30:,.0f} GiB; replay.size must be "
+            f"<= {memory // TRANSITION_BYTES}")
+
+
+# The replay keys' bytes per transition (float32 observation, action, PID action, next
+# observation, reward; bool flags; the n-step count): a lower bound, for check_machine.
+TRANSITION_BYTES = 4 * (6 + 2 + 2 + 6 + 1) + 4 + 8
