@@ -4,27 +4,57 @@ Any gymnasium client can train on it; it is also the single-vehicle baseline of 
 Observation: the scaled MDP state of eq. 5 (6 floats; more with ``observation.history`` or
 ``.previous_action``, see ``buv.transforms.state``); action: the two fin frequencies in [-1, 1];
 reward: eq. 7 (``TrackingReward``). ``info`` carries the raw physical quantities.
+The observation space is bounded where the physics bounds an entry
+(``buv.transforms.state.observation_bounds``), +-inf elsewhere. The env truncates an episode itself
+at ``task.max_steps``; its ``spec.max_episode_steps`` says that number (it follows a
+``task.max_steps`` override), and the registered spec has none, so that ``gymnasium.make`` adds no
+second, disagreeing ``TimeLimit``.
 ``render_mode="rgb_array"`` returns a top-down picture (``buv.envs.render``) from ``render()``;
 ``"human"`` shows it in a matplotlib window at every step, at the control rate.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 import torch
+from gymnasium.envs.registration import EnvSpec
 from tensordict import TensorDict
 
 from buv.envs.factory import make_env, seed_env
 from buv.envs.render import render_scene, scene_of
+from buv.transforms.state import observation_bounds
 
 INFO_KEYS = ("vehicle_pose", "vehicle_velocity", "target_body", "fin_command", "in_view",
              "in_tolerance", "reached", "steps_to_reach")
 
 
-class BUVTrackingGymEnv(gym.Env):
+def observation_space(env) -> gym.spaces.Box:
+    """One vehicle's observation space of a ``make_env`` env (bounded where the physics is)."""
+    low, high = observation_bounds(env.env_config.observation)
+    return gym.spaces.Box(low.numpy(), high.numpy(), dtype=np.float32)
+
+
+class HorizonSpec:
+    """``spec``: the one gymnasium sets (``make``), with ``max_episode_steps`` = the env's own
+    ``task.max_steps``, at which it truncates."""
+
+    _spec: EnvSpec | None = None
+
+    @property
+    def spec(self) -> EnvSpec | None:
+        return self._spec
+
+    @spec.setter
+    def spec(self, value: EnvSpec | None) -> None:
+        steps = self._env.env_config.task.max_steps
+        self._spec = None if value is None else dataclasses.replace(value, max_episode_steps=steps)
+
+
+class BUVTrackingGymEnv(HorizonSpec, gym.Env):
     """Single-vehicle gymnasium view of ``buv.make_env(1, **overrides)``."""
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 4}
@@ -35,8 +65,7 @@ class BUVTrackingGymEnv(gym.Env):
             raise ValueError(f"render_mode={render_mode!r} is not allowed: render_mode must be "
                              f"None or one of {self.metadata['render_modes']}")
         self._env = make_env(1, **overrides)
-        self.observation_space = gym.spaces.Box(
-            -np.inf, np.inf, shape=(self._env.env_config.observation.size,), dtype=np.float32)
+        self.observation_space = observation_space(self._env)
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         self.render_mode = render_mode
         self.metadata = {**self.metadata,  # one frame per control step

@@ -6,6 +6,7 @@ Same observation, action and reward as ``buv/Tracking-v0`` (one row per vehicle)
 final observation with ``terminated`` or ``truncated``; on the next step that vehicle's action is
 ignored and it returns the first observation of a new episode, reward 0, neither flag. ``info``
 carries the raw physical quantities, one row per vehicle (with gymnasium's ``_<key>`` masks).
+Observation bounds and ``spec.max_episode_steps`` as ``buv/Tracking-v0``'s (``buv.envs.gym_env``).
 ``reset(seed=s)`` seeds the whole batch (an int; a vector env of one plant has one stream).
 """
 
@@ -20,10 +21,10 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from buv.envs.factory import make_env
-from buv.envs.gym_env import INFO_KEYS
+from buv.envs.gym_env import INFO_KEYS, HorizonSpec, observation_space
 
 
-class BUVTrackingVectorEnv(VectorEnv):
+class BUVTrackingVectorEnv(HorizonSpec, VectorEnv):
     """``buv.make_env(num_envs, **overrides)`` behind gymnasium's vector API."""
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
@@ -31,7 +32,7 @@ class BUVTrackingVectorEnv(VectorEnv):
     def __init__(self, num_envs: int = 1, **overrides):
         self._env = make_env(num_envs, **overrides)
         self.num_envs = num_envs
-        self.single_observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(6,), dtype=np.float32)
+        self.single_observation_space = observation_space(self._env)
         self.single_action_space = gym.spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)

@@ -46,6 +46,22 @@ class ObservationConfig:
 STATE_SIZE = 6  # |s| of eq. 6: [D, dx, dy, dpsi, u, r]
 
 
+def observation_bounds(cfg: ObservationConfig) -> tuple[torch.Tensor, torch.Tensor]:
+    """(low, high) [cfg.size], float32: the bounds the physics gives each entry. D is 0 or 1; the
+    bearing is an atan2, in [-pi, pi] (scaled as ``TrackingState`` scales it, one float32 ulp of
+    slack); an executed fin command is clipped to [-1, 1]. dx, dy, u and r have none: the target
+    may stay out of view for ``task.lost_time`` (going anywhere in that time), the sensor noise of
+    ``disturbance.state`` is Gaussian and a push's impulse has no cap, so they are +-inf."""
+    inf = float("inf")
+    bearing = torch.tensor(torch.pi, dtype=torch.float32) / torch.tensor(cfg.scale[2],
+                                                                         dtype=torch.float32)
+    bearing = float(torch.nextafter(bearing, torch.tensor(inf)))
+    high = [1.0, inf, inf, bearing, inf, inf] + [1.0, 1.0] * cfg.previous_action
+    low = [0.0, -inf, -inf, -bearing, -inf, -inf] + [-1.0, -1.0] * cfg.previous_action
+    return (torch.tensor(low * cfg.history, dtype=torch.float32),
+            torch.tensor(high * cfg.history, dtype=torch.float32))
+
+
 def tracking_state(target_body: torch.Tensor, velocity: torch.Tensor, p_c: torch.Tensor,
                    inv_scale: torch.Tensor, tolerance: float) -> torch.Tensor:
     """Eq. 5 on plain tensors: ``target_body`` [..., 3] (x_o, y_o [m], bearing [rad]) and
