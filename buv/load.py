@@ -4,6 +4,13 @@
     policy = buv.load_policy("runs/.../checkpoints/last.pt")       # a .pt file alone is enough
     action = policy(observation)     # [..., policy.config.env.observation.size] -> [..., 2] in [-1, 1]
     td = policy(env.reset())                                       # or a TensorDict: writes "action"
+    action = policy.predict(obs)     # numpy in, numpy out: [size] -> [2], [B, size] -> [B, 2]
+
+The policy acts under ``torch.inference_mode()``: what it returns needs no gradient
+(``policy(torch.as_tensor(obs)).numpy()`` works), and is an inference tensor (to change one in
+place outside inference mode, ``.clone()`` it first). ``predict`` is Stable-Baselines3's call,
+except that it returns the action alone, not SB3's ``(action, state)`` pair: the policy keeps no
+state (with ``env.observation.history``, the observation carries the past frames).
 
 The checkpoint is untrusted input: it is read with ``torch.load(weights_only=True)`` and checked by
 ``buv.training.checkpoint.load_checkpoint``. The training loop stores its resolved config in every
@@ -22,6 +29,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModuleBase
@@ -54,15 +62,37 @@ class TrainedPolicy(TensorDictModuleBase):
         self.info = dict(info or {})
 
     def forward(self, x: TensorDictBase | torch.Tensor) -> TensorDictBase | torch.Tensor:
-        if isinstance(x, torch.Tensor):
-            td = TensorDict({"observation": x}, batch_size=x.shape[:-1], device=x.device)
-            return self._act(td).get("action")
-        return self._act(x)
+        with torch.inference_mode():
+            if isinstance(x, torch.Tensor):
+                td = TensorDict({"observation": x}, batch_size=x.shape[:-1], device=x.device)
+                return self._act(td).get("action")
+            return self._act(x)
 
-    def _act(self, td: TensorDictBase) -> TensorDictBase:
-        mode = ExplorationType.DETERMINISTIC if self.deterministic else ExplorationType.RANDOM
+    def _act(self, td: TensorDictBase, deterministic: bool | None = None) -> TensorDictBase:
+        det = self.deterministic if deterministic is None else deterministic
+        mode = ExplorationType.DETERMINISTIC if det else ExplorationType.RANDOM
         with set_exploration_type(mode):
             return self.actor(td)
+
+    def predict(self, obs: np.ndarray | torch.Tensor, deterministic: bool = True
+                ) -> np.ndarray | torch.Tensor:
+        """The action of one observation ``[size]`` (-> ``[2]``) or of a batch ``[B, size]`` (->
+        ``[B, 2]``), ``size`` = ``config.env.observation.size``; numpy (or a list) in, float32
+        numpy out; a tensor in, a tensor out on its device. ``deterministic=False`` samples SAC's
+        actions (DDPG and TD3 act deterministically either way)."""
+        size = self.config.env.observation.size
+        as_numpy = not isinstance(obs, torch.Tensor)
+        x = torch.as_tensor(np.asarray(obs, dtype=np.float32)) if as_numpy else obs
+        if x.ndim not in (1, 2) or x.shape[-1] != size:
+            raise ValueError(f"obs of shape {tuple(x.shape)} is not allowed: predict takes one "
+                             f"observation [{size}] or a batch [B, {size}] (config.env.observation"
+                             f".size = {size})")
+        device = next(self.actor.parameters()).device
+        with torch.inference_mode():
+            td = TensorDict({"observation": x.to(device, torch.float32)},
+                            batch_size=x.shape[:-1], device=device)
+            action = self._act(td, deterministic).get("action")
+        return action.cpu().numpy() if as_numpy else action.to(x.device)
 
 
 def resolve_policy_file(path: str | os.PathLike, name: str = "best") -> Path:

@@ -7,6 +7,7 @@ import shutil
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 import torch
 from tensordict import TensorDict
@@ -93,3 +94,33 @@ def test_bad_checkpoints_are_clear_errors(sac_run, tmp_path):
 class _Evil:
     def __reduce__(self):
         return (print, ("this must never run",))
+
+
+def test_predict_returns_the_kind_and_shape_it_was_given(sac_run):
+    policy = buv.load_policy(sac_run)
+    size = policy.config.env.observation.size
+    obs = np.random.default_rng(0).normal(size=(5, size))  # float64: cast to float32
+    batch = policy.predict(obs)
+    assert isinstance(batch, np.ndarray) and batch.shape == (5, 2) and batch.dtype == np.float32
+    one = policy.predict(obs[0])
+    assert one.shape == (2,) and np.allclose(one, batch[0], atol=1e-6)
+    assert np.allclose(policy.predict(obs[0].tolist()), one, atol=1e-6)
+    t = policy.predict(torch.as_tensor(obs, dtype=torch.float32))
+    assert isinstance(t, torch.Tensor) and t.shape == (5, 2)
+    assert np.allclose(t.numpy(), batch, atol=1e-6)
+    assert np.array_equal(policy.predict(obs), batch)  # deterministic by default
+    assert not np.array_equal(policy.predict(obs, deterministic=False),
+                              policy.predict(obs, deterministic=False))  # SAC samples
+    for bad in (np.zeros(size + 1), np.zeros((2, 3, size))):
+        with pytest.raises(ValueError, match=rf"one observation \[{size}\] or a batch"):
+            policy.predict(bad)
+
+
+def test_the_policy_acts_without_gradients(sac_run):
+    policy = buv.load_policy(sac_run)
+    obs = np.zeros(policy.config.env.observation.size, np.float32)
+    action = policy(torch.as_tensor(obs))
+    assert not action.requires_grad
+    assert action.numpy().shape == (2,)  # no "Can't call numpy() on Tensor that requires grad"
+    td = policy(TensorDict(observation=torch.zeros(3, obs.size), batch_size=[3]))
+    assert not td["action"].requires_grad
