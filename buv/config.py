@@ -89,7 +89,7 @@ class LoggerConfig:
     job_type: str = "train"  # wandb job type (the eval and report commands log no runs)
     name: str | None = None  # run-name prefix; None = <algo>-<supervision>-<task>-s<seed>
     interval_frames: int = 2048  # [frames] log training metrics about every this many frames
-    progress_bar: bool = True  # tqdm bar with live reward and success
+    progress_bar: bool = True  # progress: a tqdm bar on a terminal, else a plain log line every 30 s
 
     def validate(self, prefix: str = "logger") -> None:
         choice(join(prefix, "backend"), self.backend, LOGGER_BACKENDS)

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import logging
 import sys
+from pathlib import Path
 
 import pytest
 from hydra.conf import HydraConf
@@ -112,3 +113,36 @@ def test_log_lines_print_above_the_bar_not_on_its_line(tmp_path, capsys):
     finally:
         root.removeHandler(handler)
         root.setLevel(old_level)
+
+
+def test_offline_wandb_run_says_where_it_is_and_how_to_sync_it(tmp_path, monkeypatch, caplog):
+    monkeypatch.setenv("WANDB_MODE", "offline")
+    logger = make_logger(LoggerConfig(backend="wandb", progress_bar=False), tmp_path, "r-1", CONFIG)
+    logger.log({"eval/success_rate": 0.5}, step=10)
+    with caplog.at_level(logging.INFO):
+        logger.close()
+    (line,) = [r.getMessage() for r in caplog.records if "wandb sync" in r.getMessage()]
+    where = line.rsplit("wandb sync ", 1)[1]
+    assert Path(where).parent == tmp_path / "wandb" and Path(where).name.startswith("offline-run-")
+    assert Path(where).is_dir() and any(Path(where).glob("*.wandb"))
+
+
+def test_a_plain_progress_line_when_the_bar_would_not_go_to_a_terminal(tmp_path, caplog, capsys,
+                                                                       monkeypatch):
+    cfg = LoggerConfig(backend="none")
+    logger = make_logger(cfg, tmp_path, "r", total_frames=1000)  # pytest's stderr: not a terminal
+    assert logger.bar is None and logger.plain is not None
+    with caplog.at_level(logging.INFO):
+        logger.progress(500, episode_reward=12.34, success_rate=0.5)  # < 30 s since the start
+        logger.progress(1000, episode_reward=20.0, success_rate=0.75)  # the end: always
+        logger.close()
+    lines = [r.getMessage() for r in caplog.records if r.getMessage().startswith("progress:")]
+    assert len(lines) == 1 and lines[0].startswith("progress: 1000/1000 frames (100%), ")
+    assert lines[0].endswith("; episode_reward 20, success_rate 0.75")
+    assert "\r" not in capsys.readouterr().err
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True, raising=False)
+    on_a_terminal = make_logger(cfg, tmp_path / "tty", "r", total_frames=1000)
+    assert on_a_terminal.bar is not None and on_a_terminal.plain is None
+    on_a_terminal.close()
+    assert make_logger(LoggerConfig(backend="none", progress_bar=False), tmp_path / "off", "r",
+                       total_frames=10).plain is None

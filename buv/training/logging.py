@@ -1,6 +1,9 @@
 """Where the numbers go: ``metrics.csv`` in the run dir (always; ``logger=csv`` is that file alone),
-a TorchRL logger (wandb offline by default, or tensorboard) with the run's config, and a tqdm bar
-with live reward and success that log lines print above instead of through.
+a TorchRL logger (wandb offline by default, or tensorboard) with the run's config, and the
+progress: on a terminal a tqdm bar with live reward and success that log lines print above instead
+of through; elsewhere (a file, a pipe, a Slurm log) a plain log line every
+``PLAIN_PROGRESS_SECONDS``, since a redrawn bar there is ``\r``-joined noise between the log lines.
+At the end an offline wandb run says where it is and the ``wandb sync`` command that uploads it.
 """
 
 from __future__ import annotations
@@ -12,6 +15,7 @@ import json
 import logging
 import math
 import os
+import sys
 import time
 from collections.abc import Mapping
 from pathlib import Path
@@ -25,6 +29,9 @@ from buv.evaluation import outcome
 
 LOGGER_BACKENDS = ("wandb", "csv", "tensorboard", "none")
 WANDB_MODES = ("offline", "online", "disabled")
+PLAIN_PROGRESS_SECONDS = 30.0  # a line about this often: ~15 for the default run, one for a test
+
+log = logging.getLogger(__name__)
 
 
 def run_name(prefix: str, config: Mapping, run_dir: str | os.PathLike) -> str:
@@ -100,8 +107,10 @@ class RunLogger:
     While the bar is open, the root logger's console lines go through ``tqdm.write`` (printed
     above the bar, which is redrawn), so the two never share a line."""
 
-    def __init__(self, backend, csv_file: MetricsCSV, bar: tqdm | None, step_key: str = "frames"):
+    def __init__(self, backend, csv_file: MetricsCSV, bar: tqdm | None, step_key: str = "frames",
+                 plain: PlainProgress | None = None):
         self.backend, self.csv, self.bar, self.step_key = backend, csv_file, bar, step_key
+        self.plain = plain
         self._redirect = None
         if bar is not None:
             self._redirect = logging_redirect_tqdm([logging.getLogger()], tqdm_class=type(bar))
@@ -119,6 +128,8 @@ class RunLogger:
         if self.bar is not None:
             self.bar.update(frames - self.bar.n)
             self.bar.set_postfix({k: f"{v:.3g}" for k, v in postfix.items()}, refresh=False)
+        elif self.plain is not None:
+            self.plain.update(frames, postfix)
 
     def close(self) -> None:
         if self._redirect is not None:
@@ -128,9 +139,48 @@ class RunLogger:
             self.bar.close()
         exp = getattr(self.backend, "experiment", None)
         if exp is not None and hasattr(exp, "finish"):  # wandb run
+            where = wandb_run_dir(exp)
             exp.finish()
+            if where is not None:
+                log.info("wandb: offline run in %s; upload it with: wandb sync %s", where, where)
         elif exp is not None and hasattr(exp, "close"):  # TensorBoard's SummaryWriter: flushes
             exp.close()
+
+
+class PlainProgress:
+    """The bar's figures as a log line (``progress: 40960/180224 frames (23%), 310 frames/s, ~7 min
+    left; episode_reward 12.3, success_rate 0.4``), at most every ``every`` seconds, and at the
+    end."""
+
+    def __init__(self, total: int, initial: int = 0, every: float = PLAIN_PROGRESS_SECONDS):
+        self.total, self.every = int(total), float(every)
+        self._start = self._last = time.monotonic()
+        self._initial = int(initial)
+
+    def update(self, frames: int, postfix: Mapping[str, float]) -> None:
+        now = time.monotonic()
+        if now - self._last < self.every and frames < self.total:
+            return
+        self._last = now
+        rate = (frames - self._initial) / max(now - self._start, 1e-9)
+        left = (self.total - frames) / rate if rate > 0 else float("inf")
+        eta = f", ~{_duration(left)} left" if frames < self.total and math.isfinite(left) else ""
+        figures = "; " + ", ".join(f"{k} {v:.3g}" for k, v in postfix.items()) if postfix else ""
+        log.info("progress: %d/%d frames (%.0f%%), %.0f frames/s%s%s", frames, self.total,
+                 100.0 * frames / max(self.total, 1), rate, eta, figures)
+
+
+def _duration(seconds: float) -> str:
+    return f"{seconds:.0f} s" if seconds < 90 else f"{seconds / 60:.0f} min"
+
+
+def wandb_run_dir(run) -> Path | None:
+    """The folder of an offline wandb run (``<run dir>/wandb/offline-run-<time>-<id>``), the one
+    ``wandb sync`` takes; None for an online or disabled run."""
+    if getattr(getattr(run, "settings", None), "mode", None) != "offline":
+        return None
+    files = getattr(run, "dir", None)  # <offline-run-...>/files
+    return Path(files).parent if files else None
 
 
 class MetricWindow:
@@ -249,11 +299,13 @@ def make_logger(cfg, run_dir: str | os.PathLike, name: str, config: Mapping | No
                              experiment_name=name)
         if config and not initial_frames:  # once per run, not again on resume
             log_tensorboard_config(backend.experiment, config)
-    bar = None
-    if cfg.progress_bar:
+    bar = plain = None
+    if cfg.progress_bar and sys.stderr.isatty():  # where tqdm draws
         bar = tqdm(total=total_frames, initial=initial_frames, unit="frame", dynamic_ncols=True,
                    mininterval=1.0, smoothing=0.1)
-    return RunLogger(backend, MetricsCSV(run_dir / "metrics.csv"), bar)
+    elif cfg.progress_bar:
+        plain = PlainProgress(total_frames, initial_frames)
+    return RunLogger(backend, MetricsCSV(run_dir / "metrics.csv"), bar, plain=plain)
 
 
 def sweep_group() -> str | None:
