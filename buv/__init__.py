@@ -3,7 +3,9 @@
 ``buv.make_env(num_envs)`` gives the batched TorchRL env of the paper's MDP; ``import buv``
 also registers the gymnasium id ``buv/Tracking-v0``: one vehicle through ``gymnasium.make``, the
 batched plant through ``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``.
-``buv.load_policy(run_dir_or_pt)`` gives a trained policy back (``buv.load``).
+``buv.load_policy(run_dir_or_pt)`` gives a trained policy back (``buv.load``: ``policy(obs)``,
+``policy.predict(obs)``); ``buv.train_policy(config_or_overrides, run_dir)`` trains one from Python
+with the command line's config, ``buv.compose_config(overrides)`` (``buv.api``).
 """
 
 import gymnasium as _gym
@@ -16,14 +18,17 @@ if "buv/Tracking-v0" not in _gym.registry:
 
 
 
-def __getattr__(name: str):
-    # load_policy pulls in the training stack (config, models): imported on first use only
-    if name == "load_policy":
-        from buv.load import load_policy
+_LAZY = {"load_policy": "buv.load", "train_policy": "buv.api", "compose_config": "buv.api"}
 
-        return load_policy
+
+def __getattr__(name: str):
+    # these pull in the training stack (config, models): imported on first use only
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name]), name)
     raise AttributeError(f"module 'buv' has no attribute {name!r}")
 
 
-__all__ = ["EnvConfig", "load_policy", "make_env"]
+__all__ = ["EnvConfig", "compose_config", "load_policy", "make_env", "train_policy"]
 __version__ = "0.1.0"

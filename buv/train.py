@@ -329,8 +329,9 @@ def _fail(message: str, code: int, to_log: bool = True):
     raise SystemExit(code)
 
 
-def run(cfg, run_dir: Path) -> dict[str, float]:
-    """Validate, lock the run dir, check a resume against its checkpoint, then train."""
+def run(cfg, run_dir: Path, on_start: Callable[[], None] | None = None) -> dict[str, float]:
+    """Validate, lock the run dir, check a resume against its checkpoint, then train;
+    ``on_start`` (``train``'s) writes the run's own files once it is known to start."""
     config = load_config(cfg)
     with RunDirLock(run_dir):
         checkpoint = None
@@ -348,7 +349,7 @@ def run(cfg, run_dir: Path) -> dict[str, float]:
             log.info("total_frames=%d is not a multiple of collector.frames_per_batch=%d: the "
                      "run collects %d frames (whole batches)", config.total_frames, fpb,
                      -(-config.total_frames // fpb) * fpb)
-        write_hydra = partial(_write_hydra_files, run_dir, cfg) if _WRITE_HYDRA_FILES else None
+        write_hydra = partial(_write_hydra_files, run_dir, cfg) if _WRITE_HYDRA_FILES else on_start
         return train(config, run_dir, checkpoint, on_start=write_hydra)
 
 
