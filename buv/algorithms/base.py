@@ -138,6 +138,12 @@ class Algorithm:
     critic_batch_norm: bool = False  # the critics are batch-normalised (buv.models' option)
     target_networks: bool = True  # the loss keeps target networks (updated by eq. 19)
     policy_delay: Callable[[AlgoConfig], int] = _one  # actor updated every k-th learner update
+    label: str = ""  # what a paper's figure calls it, where that is not the name in capitals
+
+    @property
+    def title(self) -> str:
+        """The algorithm's name in figures and tables ("DDPG", "CrossQ")."""
+        return self.label or self.name.upper()
 
     def make_loss(self, cfg: AlgoConfig, actor: TensorDictModule, critic: TensorDictModule,
                   action_spec: TensorSpec | None = None) -> LossModule:

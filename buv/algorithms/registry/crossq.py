@@ -37,4 +37,5 @@ def build_loss(cfg: CrossQConfig, actor, critic, action_spec) -> CrossQLoss:
 
 
 ALGORITHM = Algorithm("crossq", CrossQConfig, build_loss, entropy_terms, entropy_groups,
-                      stochastic=True, critic_batch_norm=True, target_networks=False)
+                      stochastic=True, critic_batch_norm=True, target_networks=False,
+                      label="CrossQ")
