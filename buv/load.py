@@ -4,9 +4,16 @@
     policy = buv.load_policy("runs/.../checkpoints/last.pt")       # a .pt file alone is enough
     action = policy(observation)     # [..., policy.config.env.observation.size] -> [..., 2] in [-1, 1]
     td = policy(env.reset())                                       # or a TensorDict: writes "action"
+    action = policy.predict(obs)     # numpy in, numpy out: [size] -> [2], [B, size] -> [B, 2]
+
+The policy acts under ``torch.inference_mode()``: what it returns needs no gradient
+(``policy(torch.as_tensor(obs)).numpy()`` works), and is an inference tensor (to change one in
+place outside inference mode, ``.clone()`` it first). ``predict`` is Stable-Baselines3's call,
+except that it returns the action alone, not SB3's ``(action, state)`` pair: the policy keeps no
+state (with ``env.observation.history``, the observation carries the past frames).
 
 An observation is a tensor (or a numpy array, answered with one) of any real dtype, in the
-dtype it came in (computed in float32), shaped ``[6]`` or ``[..., 6]``; another last dimension,
+dtype it came in (computed in float32), shaped ``[size]`` or ``[..., size]`` (``size = policy.config.env.observation.size``, 6 for eq. 5); another last dimension,
 a non-real dtype or a NaN/inf raises ``ValueError`` (a NaN observation would give a NaN action).
 
 The checkpoint is untrusted input: it is read with ``torch.load(weights_only=True)`` and checked by
@@ -26,6 +33,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModuleBase
@@ -62,13 +70,14 @@ class TrainedPolicy(TensorDictModuleBase):
         # eq. 5's state (6), or the k stacked frames and previous command of env.observation
         self.obs_dim = int(config.env.observation.size)
 
-    def forward(self, x):
-        if isinstance(x, TensorDictBase):
-            obs = x.get("observation")
-            self._check(obs)
-            return self._act(x)
-        import numpy as np
+    def forward(self, x: TensorDictBase | torch.Tensor) -> TensorDictBase | torch.Tensor:
+        with torch.inference_mode():
+            return self._forward(x)
 
+    def _forward(self, x):
+        if isinstance(x, TensorDictBase):
+            self._check(x.get("observation"))
+            return self._act(x)
         as_numpy = not isinstance(x, torch.Tensor)
         if as_numpy:
             try:
@@ -105,10 +114,32 @@ class TrainedPolicy(TensorDictModuleBase):
                              f"{bad.reshape(-1, n).shape[0]}): no action is meaningful for it "
                              "(a NaN gives a NaN action); check the sensor or the state's source")
 
-    def _act(self, td: TensorDictBase) -> TensorDictBase:
-        mode = ExplorationType.DETERMINISTIC if self.deterministic else ExplorationType.RANDOM
+    def _act(self, td: TensorDictBase, deterministic: bool | None = None) -> TensorDictBase:
+        det = self.deterministic if deterministic is None else deterministic
+        mode = ExplorationType.DETERMINISTIC if det else ExplorationType.RANDOM
         with set_exploration_type(mode):
             return self.actor(td)
+
+    def predict(self, obs: np.ndarray | torch.Tensor, deterministic: bool = True
+                ) -> np.ndarray | torch.Tensor:
+        """The action of one observation ``[size]`` (-> ``[2]``) or of a batch ``[B, size]`` (->
+        ``[B, 2]``), ``size`` = ``config.env.observation.size``; numpy (or a list) in, float32
+        numpy out; a tensor in, a tensor out on its device. ``deterministic=False`` samples SAC's
+        actions (DDPG and TD3 act deterministically either way)."""
+        size = self.config.env.observation.size
+        as_numpy = not isinstance(obs, torch.Tensor)
+        x = torch.as_tensor(np.asarray(obs, dtype=np.float32)) if as_numpy else obs
+        if x.ndim not in (1, 2) or x.shape[-1] != size:
+            raise ValueError(f"obs of shape {tuple(x.shape)} is not allowed: predict takes one "
+                             f"observation [{size}] or a batch [B, {size}] (config.env.observation"
+                             f".size = {size})")
+        self._check(x)  # a real dtype, no NaN/inf
+        device = self._device()
+        with torch.inference_mode():
+            td = TensorDict({"observation": x.to(device, torch.float32)},
+                            batch_size=x.shape[:-1], device=device)
+            action = self._act(td, deterministic).get("action")
+        return action.cpu().numpy() if as_numpy else action.to(x.device)
 
 
 def resolve_policy_file(path: str | os.PathLike, name: str = "best") -> Path:

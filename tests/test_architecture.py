@@ -44,6 +44,7 @@ FLOOR = {
     "train": {"config", "training"},
     "eval": {"experiments"},
     "export": {"config", "load"},
+    "api": {"conf", "config", "load", "train"},  # buv.compose_config, buv.train_policy
     # the commands over them
     "experiments.results": {"conf", "config", "eval", "report"},
     "experiments.table3": {"experiments"},
@@ -52,7 +53,7 @@ FLOOR = {
     "report.__main__": {"report.cli"},
     "bench": {"__init__", "conf", "config", "report", "train"},
     "cli": set(),  # runs each command by its module's name
-    "__init__": {"load"},  # the public API
+    "__init__": {"api", "load"},  # the public API
 }
 
 
