@@ -197,7 +197,7 @@ def train(cfg: TrainConfig, run_dir: str | Path, checkpoint: dict | None = None,
                             f"last batch is in {path}. Lower algo.actor_lr / algo.critic_lr, set "
                             "algo.max_grad_norm, or check the reward scale (env.reward.*)")
                 episodes = batch["next", "done"].sum()
-                schedules.advance(batch.numel(), episodes)                      # PRO_t (eq. 18), c_t (eq. 20)
+                schedules.advance(batch.numel(), episodes, batch.numel() // cfg.num_envs)  # eqs. 18, 20
                 behaviour.active = frames < cfg.collector.init_frames
                 counters.update(frames=frames, episodes=counters["episodes"] + int(episodes),
                                 wall_time=time.perf_counter() - start)

@@ -1,6 +1,7 @@
 """Eq. 20's decaying noise and eq. 18's supervision probability, and their checkpointing."""
 
 import math
+from pathlib import Path
 
 import pytest
 import torch
@@ -80,6 +81,35 @@ def test_measured_fraction_of_supervised_actions_follows_pro_t(t):
     assert sup.shape == (N, 1) and sup.dtype == torch.bool
     sigma = math.sqrt(pro_t * (1 - pro_t) / N)
     assert abs(sup.float().mean().item() - pro_t) <= 4 * sigma + 1e-9
+
+
+def test_unit_steps_counts_the_control_steps_of_the_loop_as_eq_18_reads():
+    """Eq. 18 per training step: 16 vehicles stepping n times advance t by n, not by 16 n."""
+    mixer = SupervisionMixer(pro0=1.0, decay=0.999, floor=0.01, unit="steps", seed=0)
+    mixer.advance(frames=16 * 4064, episodes=30, steps=4064)  # 65,024 frames of 16 vehicles
+    assert mixer.t.item() == 4064
+    assert mixer.pro_t().item() == pytest.approx(0.999**4064, rel=1e-6)  # 0.017
+    per_frame = SupervisionMixer(pro0=1.0, decay=0.99997, floor=0.01, unit="frames")
+    per_frame.advance(frames=16 * 4064, episodes=30, steps=4064)  # today's default: 0.142
+    assert per_frame.pro_t().item() == pytest.approx(0.99997**65024, rel=1e-6)
+    mixer.advance(frames=16 * 539, steps=539)  # 4,603 steps: below the floor, supervision over
+    assert mixer.pro_t().item() < 0.01 < 0.999**4602
+    assert not mixer(_actions())["supervised"].any()
+
+
+def test_the_per_step_supervision_option_is_eq_18s_schedule():
+    from hydra import compose, initialize_config_dir
+
+    from buv.config import load_config
+
+    conf = Path(buv.__file__).resolve().parents[1] / "conf"
+    with initialize_config_dir(config_dir=str(conf), version_base="1.3"):
+        cfg = load_config(compose(config_name="config", overrides=["supervision=pid_per_step"]))
+    s = cfg.supervision
+    assert (s.enabled, s.pro0, s.decay, s.floor, s.unit) == (True, 1.0, 0.999, 0.01, "steps")
+    with initialize_config_dir(config_dir=str(conf), version_base="1.3"):
+        today = load_config(compose(config_name="config", overrides=["supervision=pid"]))
+    assert (today.supervision.decay, today.supervision.unit) == (0.99997, "frames")
 
 
 def test_supervision_stops_once_pro_t_is_below_the_floor_on_the_draw():
@@ -172,7 +202,7 @@ def test_full_policy_on_the_env_with_the_real_pid_marks_executed_actions():
 
 def test_schedule_configs_reject_bad_values_naming_the_key():
     with pytest.raises(ValueError, match="exploration.unit"):
-        ExplorationConfig(unit="steps").validate()
+        ExplorationConfig(unit="updates").validate()
     with pytest.raises(ValueError, match="exploration.decay"):
         ExplorationConfig(decay=1.5).validate()
     with pytest.raises(ValueError, match="supervision.pro0"):

@@ -66,6 +66,16 @@ def assert_complete_run_dir(run_dir: Path, frames: int) -> dict:
     return last
 
 
+def test_per_step_supervision_decays_pro_t_per_control_step_of_the_loop(tmp_path):
+    """supervision=pid_per_step: the logged PRO_t is 0.999^(frames / num_envs) (4 vehicles)."""
+    run_dir = tmp_path / "run"
+    ok(run_train("supervision=pid_per_step", "logger=csv", *TINY, f"hydra.run.dir={run_dir}"))
+    rows = [r for r in metrics(run_dir) if r.get("schedule/pro_t")]
+    assert rows
+    for r in rows:
+        assert float(r["schedule/pro_t"]) == pytest.approx(0.999 ** (int(r["frames"]) / 4), rel=1e-5)
+
+
 @pytest.mark.parametrize("supervision", ["pid", "none"])
 @pytest.mark.parametrize("algo", list(ALGORITHMS))
 def test_every_algo_with_and_without_supervision_trains_end_to_end(tmp_path, algo, supervision):

@@ -30,11 +30,13 @@ class Schedules:
     def modules(self) -> dict[str, ScheduleCounter]:
         return {k: m for k, m in (("noise", self.noise), ("mixer", self.mixer)) if m is not None}
 
-    def advance(self, frames: int | torch.Tensor = 0, episodes: int | torch.Tensor = 0) -> None:
-        """Count the frames (vehicle steps) and finished episodes of the last collection; each
-        schedule moves by the one its ``unit`` names."""
+    def advance(self, frames: int | torch.Tensor = 0, episodes: int | torch.Tensor = 0,
+                steps: int | torch.Tensor = 0) -> None:
+        """Count the frames (vehicle steps), finished episodes and control steps of the loop
+        (``num_envs`` frames each) of the last collection; each schedule moves by the one its
+        ``unit`` names."""
         for m in self.modules.values():
-            m.advance(frames, episodes)
+            m.advance(frames, episodes, steps)
 
     def metrics(self) -> dict[str, torch.Tensor]:
         """``pro_t`` (0 when supervision is off) and ``noise_std`` (0 when noise is off), as 0-d

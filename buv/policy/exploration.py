@@ -27,7 +27,7 @@ from torchrl.envs.utils import ExplorationType, exploration_type
 from buv.validation import choice, join, number
 
 NOISE_KINDS = ("decay", "none")  # eq. 20's decaying Gaussian, or no added noise
-SCHEDULE_UNITS = ("frames", "episodes")  # what the schedules' t counts
+SCHEDULE_UNITS = ("frames", "steps", "episodes")  # what the schedules' t counts (see advance)
 
 
 def exploring() -> bool:
@@ -46,7 +46,7 @@ class ExplorationConfig:
     c0: float = 0.3  # c_0, eq. 20: initial noise std [action units, fins in [-1, 1]]
     decay: float = 0.99999  # eq. 20's 0.999: factor per unit of t (0.3 -> 0.1 in ~110k frames)
     floor: float = 0.1  # eq. 20's 0.01: lower bound on c_t [action units]
-    unit: str = "frames"  # what t counts: "frames" (vehicle steps) or "episodes"
+    unit: str = "frames"  # what t counts: "frames" (vehicle steps), "steps" or "episodes"
 
     def validate(self, prefix: str = "exploration") -> None:
         choice(join(prefix, "kind"), self.kind, NOISE_KINDS)
@@ -68,10 +68,14 @@ class ScheduleCounter(TensorDictModuleBase):
         self.generator = torch.Generator(device=device)
         self.generator.manual_seed(int(seed))
 
-    def advance(self, frames: int | torch.Tensor = 0, episodes: int | torch.Tensor = 0) -> None:
-        """Move ``t`` by the frames or the episodes just collected, whichever ``unit`` says.
-        Tensors are accepted (no host sync needed to count finished episodes)."""
-        n = frames if self.unit == "frames" else episodes
+    def advance(self, frames: int | torch.Tensor = 0, episodes: int | torch.Tensor = 0,
+                steps: int | torch.Tensor = 0) -> None:
+        """Move ``t`` by what ``unit`` counts of the collection just made: ``frames`` (vehicle
+        control steps summed over the vehicles), ``steps`` (control steps of the training loop:
+        all vehicles act once per step, so a step is ``num_envs`` frames; with one vehicle, as in
+        the paper's Algorithm 1, a step is a frame) or finished ``episodes``. Tensors are
+        accepted (no host sync needed to count finished episodes)."""
+        n = {"frames": frames, "steps": steps, "episodes": episodes}[self.unit]
         self.t.add_(torch.as_tensor(n).to(self.t))
 
     def _draw(self, fn, shape: torch.Size, like: torch.Tensor) -> torch.Tensor:

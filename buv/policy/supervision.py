@@ -8,11 +8,17 @@ once PRO_t < floor (the paper's 0.01), rather than fading to zero. The executed 
 in ``supervised`` (bool [N, 1]) so that it is stored in the replay buffer, logged and, optionally,
 imitated (``aux_weight``, our extension, see ``buv.algorithms.learner``).
 
-Decay: the paper's 0.999 per t leaves t's unit open. Our default counts frames (vehicle control
-steps summed over the vehicles) with decay 0.99997: PRO_t halves every ln(2)/3e-5 ~ 23,000 frames
-(~1,450 vector steps of 16 vehicles, the halving period of this project's first prototype, which
-learned) and crosses the 0.01 floor after ~150,000 frames, i.e. about half-way into a ~5-minute
-CPU run at ~1,000 frames/s.
+Decay: the paper's 0.999 per t, where t counts training steps ("Its value decreases exponentially
+with the increase in the training steps"). Our default counts frames (vehicle control steps summed
+over the vehicles) with decay 0.99997: PRO_t halves every ln(2)/3e-5 ~ 23,000 frames (~1,450
+vector steps of 16 vehicles, the halving period of this project's first prototype, which learned)
+and crosses the 0.01 floor after ~150,000 frames, i.e. about half-way into a ~5-minute CPU run at
+~1,000 frames/s; at 65k frames the PID still takes ~14% of the actions. That is a far stronger
+supervision than eq. 18's. ``unit="steps"`` reads eq. 18 as written: t counts the control steps
+of the training loop (Algorithm 1's t; every vehicle acts once per step, so each vehicle sees
+PRO_0 0.999^t on its own clock), and ``conf/supervision/pid_per_step.yaml`` is that schedule
+(0.999 per step, floor 0.01: PRO_t < 0.01 after ln(0.01)/ln(0.999) = 4,603 steps, 73,648 frames
+of 16 vehicles; at 65k frames PRO_t = 0.017).
 """
 
 from __future__ import annotations
@@ -36,7 +42,8 @@ class SupervisionConfig:
     pro0: float = 1.0  # PRO_0, eq. 18: initial probability of executing the PID's action
     decay: float = 0.99997  # eq. 18's 0.999: factor per unit of t (half-life ~23k frames)
     floor: float = 0.01  # eq. 18: PRO_r = max(rand, floor); supervision ends once PRO_t < floor
-    unit: str = "frames"  # what t counts: "frames" (vehicle steps) or "episodes"
+    unit: str = "frames"  # what t counts: "frames" (vehicle steps), "steps" (eq. 18's training
+    #                       steps: num_envs frames each) or "episodes"
     aux_weight: float = 0.0  # ours, not the paper's: weight of ||pi(s) - a_pid||^2 (0 = off)
 
     def validate(self, prefix: str = "supervision") -> None:
