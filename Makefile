@@ -44,7 +44,7 @@ bench: setup
 # A sweep that finished is not re-run (runs/<sweep>/.done); `rm -r runs/<sweep>` to redo it.
 SEEDS ?= 0,1,2,3,4
 FIG7_ALGOS ?= ddpg td3 sac
-TABLE2_METHODS ?= method5,method1,method3,method2   # the paper's best first: a sweep cut short keeps it
+TABLE2_METHODS ?= method5,method4,method1,method3,method2   # the paper's best first: a sweep cut short keeps it
 
 runs/fig7_%/.done: | setup
 	$(PY) -m buv.train -m experiment=fig7 +fig7_algo=$* seed=$(SEEDS) hydra.sweep.dir=runs/fig7_$*
@@ -59,12 +59,17 @@ results-fig7: $(FIG7_ALGOS:%=runs/fig7_%/.done)
 	rm -rf docs/results/fig7
 	$(PY) -m buv.experiments.results $(FIG7_ALGOS:%=runs/fig7_%) --out docs/results/fig7
 	$(PY) -m buv.report docs/results/fig7
+	$(PY) -m buv.report.claims docs/results
 
-# Table II: methods 1-5; method 4 is Fig. 7's DDPG + PID arm (the same config and seeds: reused).
-results-table2: runs/table2/.done runs/fig7_ddpg/.done
+# Table II: methods 1-5, methods 3-5 with the asynchronous periods of conf/target_update/
+# asynchronous.yaml. Every run is checked to compose to the preset it is filed under, so a sweep
+# run before methods 4 and 5 took those periods is refused, not filed as them. The committed
+# docs/results/table2 holds methods 4 and 5 as first defined (periodic targets at FA = 2),
+# relabelled `+table2_method=method{4,5} target_update=periodic`: docs/results.md says how, and
+# the rerun of the two methods.
+results-table2: runs/table2/.done
 	rm -rf docs/results/table2
 	$(PY) -m buv.experiments.results runs/table2 --out docs/results/table2
-	$(PY) -m buv.experiments.results runs/fig7_ddpg --out docs/results/table2 --where supervision=pid --relabel +table2_method=method4 experiment=table2
 	$(PY) -m buv.report docs/results/table2
 
 # Table III's sensitivity and the Gompertz claim: evaluation-only studies of Fig. 7's DDPG + PID

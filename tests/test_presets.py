@@ -65,6 +65,26 @@ def test_table2_arms_equal_the_table1_presets(method):
     assert tricks(arm) == tricks(alone) == METHODS[method]
 
 
+def test_methods_3_4_5_share_one_definition_of_the_asynchronous_target_periods():
+    """Table I gives methods 3, 4 and 5 the same trick: one option file, FA = 10 > FQ = 1."""
+    periods = {m: composed(f"experiment={m}").target_update for m in ("method3", "method4", "method5")}
+    assert {(t.kind, t.fa, t.fq, t.tau) for t in periods.values()} == {("periodic", 10, 1, 0.005)}
+    assert composed("experiment=method1").target_update.kind == "soft"
+    assert composed().target_update.fa == 2  # the default's (and Fig. 7's) periods are not method 3's
+    stated = [f.name for f in (CONF / "experiment").glob("*.yaml") if "fa:" in f.read_text()]
+    assert stated == []  # no preset restates the periods
+
+
+def test_methods_4_and_5_as_first_defined_still_compose():
+    """The committed Table II runs of methods 4 and 5 ran periodic targets at the default FA = 2:
+    filed as ``+table2_method=method4/5 target_update=periodic``, which compose to exactly that."""
+    for method, noise in (("method4", "decay"), ("method5", "none")):
+        cfg = composed("experiment=table2", f"+table2_method={method}", "target_update=periodic")
+        assert (cfg.target_update.kind, cfg.target_update.fa, cfg.target_update.fq) == ("periodic", 2, 1)
+        assert cfg.exploration.kind == noise and cfg.supervision.enabled
+        assert cfg.replay.kind == "prioritized"
+
+
 def test_fig7_sweeps_algorithms_by_supervision_over_seeds():
     params = sweep_params("fig7")
     assert params == {"+fig7_algo": ["ddpg", "td3", "sac"], "supervision": ["pid", "none"],

@@ -19,7 +19,10 @@ files the kept runs under other overrides (``seed=`` kept): a run of one experim
 arm of another (Fig. 7's DDPG + PID arm is Table II's method 4, the same resolved config and seed,
 hence the same run). It is checked, not assumed: the run's resolved config must equal the one the
 new overrides compose to (less ``hydra``/``logger`` keys), else the command fails naming the first
-key that differs. The source run's path and overrides go to ``source.yaml``.
+key that differs. The source run's path and overrides go to ``source.yaml``. A run filed under its
+own overrides is checked the same way: a run of a preset redefined since it was trained (Table
+II's methods 4 and 5 before they took method 3's asynchronous target periods) is refused rather
+than filed as the new definition; ``--relabel`` it under overrides that do compose to it.
 """
 
 from __future__ import annotations
@@ -143,7 +146,9 @@ def collect(sweep_dirs: list[Path], out: Path, where: list[str] | None = None,
         raise ResultsError(f"no finished runs (metrics.csv and checkpoints/) under "
                            f"{', '.join(map(str, sweep_dirs))}"
                            + (f" with overrides {where}" if where else ""))
-    new_overrides = {r: check_relabel(r, relabel) for r in runs} if relabel else {}
+    own = {r: [o for o in _overrides(r) if not o.startswith("seed=")] for r in runs}
+    checked = {r: check_relabel(r, relabel if relabel else own[r]) for r in runs}
+    new_overrides = checked if relabel else {}
     written = []
     for r in runs:
         dest = out / (f"{r.parent.name}-{r.name}" if r.name.isdigit() else r.name)

@@ -1,3 +1,4 @@
 - +table2_method=method4
+- target_update=periodic
 - experiment=table2
 - seed=2

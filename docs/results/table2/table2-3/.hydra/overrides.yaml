@@ -1,3 +1,4 @@
 - +table2_method=method5
-- seed=3
+- target_update=periodic
 - experiment=table2
+- seed=3

@@ -1,0 +1,8 @@
+overrides:
+- +table2_method=method5
+- seed=3
+- experiment=table2
+run: runs/table2/3
+why: 'the same resolved config and seed as these overrides (checked); relabelled in
+  place on 2026-12-17 when methods 4 and 5 took method 3''s asynchronous target periods:
+  this run is the first definition (target_update: periodic, FA=2)'
