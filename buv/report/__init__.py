@@ -7,7 +7,10 @@
 By job: ``runs`` finds and groups the runs of a sweep, ``stats`` holds the statistics (final
 scores over the last k evaluations, mean and IQM with stratified bootstrap CIs, probability of
 improvement, performance profiles -- rliable; Kaplan-Meier medians of the censored frames to a
-threshold -- scipy), ``figures`` draws, ``markdown`` writes ``report.md``, ``cli`` parses the command line.
+threshold -- scipy; the exact permutation tests, permutation intervals, the permutation log-rank
+test and Holm's adjustment behind every verdict), ``figures`` draws, ``markdown`` writes
+``report.md``, ``cli`` parses the command line, and ``claims`` builds ``docs/results.md``'s claims
+table from all the committed results (``python -m buv.report.claims docs/results``).
 
 A study dir (``study.json``: ``python -m buv.experiments.table3`` / ``.gompertz``) is not a sweep:
 ``python -m buv.report <study dir>`` rebuilds its ``table.md`` from ``episodes.csv`` alone

@@ -15,6 +15,8 @@ from buv.report.stats import (
     aggregate,
     difference,
     final_score,
+    fmt_p,
+    holm,
     km_median,
     logrank_p,
     performance_profile,
@@ -81,7 +83,9 @@ def build_report(sweep_dir: str | Path, cfg: ReportConfig | None = None) -> dict
              f"{len(runs)} runs in {len(groups)} configurations. A run's final score is the mean "
              f"of its last {k} evaluations (the training loop's validation set). Over the seeds "
              f"of a configuration: mean and IQM (interquartile mean) with 95% stratified "
-             f"bootstrap CIs (rliable, {ns} resamples, seeded). Control steps average the "
+             f"bootstrap CIs (rliable, {ns} resamples, seeded; percentile intervals, which at 5 "
+             "seeds are narrower than their nominal 95%: they describe the spread, the "
+             "comparisons rest on the exact tests below). Control steps average the "
              "reached validation episodes; a run none of whose last evaluations reached is "
              "censored: counted in *reached*, left out of the estimate.", "",
              f"## Final scores (mean of the last {k} evaluations of each run)", "",
@@ -117,7 +121,8 @@ def build_report(sweep_dir: str | Path, cfg: ReportConfig | None = None) -> dict
     if len(labels) > 1:
         lines += ["", f"## Probability of improvement (final `{cfg.metric}`)", "",
                   "P(X > Y): the probability that a run of X scores higher than a run of Y (ties "
-                  "count half), with its 95% bootstrap CI; 0.5 is no difference.", "",
+                  "count half), with its 95% bootstrap CI (percentile: narrower than nominal at "
+                  "5 runs a side); 0.5 is no difference.", "",
                   "| X | Y | P(X > Y) |", "|---|---|---|"]
         for a, b in itertools.combinations(labels, 2):
             p = probability_of_improvement(scores[a][cfg.metric], scores[b][cfg.metric], ns, seed)
@@ -155,22 +160,28 @@ def build_report(sweep_dir: str | Path, cfg: ReportConfig | None = None) -> dict
         sup_s = "yes" if sup else ("no" if sup is not None else "?")
         lines.append(f"| {algo} | {sup_s} | {sum(obs)}/{len(rs)} | {med_f.fmt('{:.0f}')} | "
                      f"{med_w.fmt('{:.1f}')} |")
-    speed_lines = []
+    speed = {}
     for algo in sorted({a for a, _ in by_arm}):
         if (algo, True) not in times or (algo, False) not in times:
             continue
         ratio = speedup(times[(algo, False)], times[(algo, True)], min(ns, 2000), seed)
-        p = logrank_p(times[(algo, False)], times[(algo, True)])
-        result["speedup"][algo] = {**ratio.__dict__, "logrank_p": p}
-        speed_lines.append(f"| {algo} | {ratio.fmt('{:.2f}')} | "
-                           f"{'-' if not math.isfinite(p) else f'{p:.3f}'} |")
-    if speed_lines:
+        speed[algo] = (ratio, logrank_p(times[(algo, False)], times[(algo, True)], seed=seed))
+    if speed:
+        adjusted = holm([p for _, p in speed.values()])
         lines += ["", "Speed-up from supervision: KM median frames without / with (> 1: supervision "
-                  "reaches the threshold sooner), 95% bootstrap CI (runs resampled within each "
-                  "arm; a resample whose median is not reached counts as infinitely slow); '-' "
-                  "when either median is not reached. Log-rank p: the two-sided test that the "
-                  "two arms' censored times to the threshold come from one distribution.", "",
-                  "| algorithm | speed-up | log-rank p |", "|---|---|---|", *speed_lines]
+                  "reaches the threshold sooner), 95% bootstrap CI (percentile, runs resampled "
+                  "within each arm; a resample whose median is not reached counts as infinitely "
+                  "slow; at 5 runs an arm narrower than nominal); '-' when either median is not "
+                  "reached. Log-rank p: the two-sided test that the two arms' censored times to "
+                  "the threshold come from one distribution, exact: the log-rank statistic over "
+                  "every relabelling of the pooled runs (seeded random ones past 20,000), never "
+                  "below 2/252 = 0.008 at 5 runs an arm. Holm: adjusted over the family of this "
+                  f"table's {sum(math.isfinite(p) for _, p in speed.values())} log-rank tests.",
+                  "", "| algorithm | speed-up | log-rank p | log-rank p (Holm) |",
+                  "|---|---|---|---|"]
+        for (algo, (ratio, p)), q in zip(speed.items(), adjusted, strict=True):
+            result["speedup"][algo] = {**ratio.__dict__, "logrank_p": p, "logrank_p_holm": q}
+            lines.append(f"| {algo} | {ratio.fmt('{:.2f}')} | {fmt_p(p)} | {fmt_p(q)} |")
 
     pids = [r.pid() for r in runs if r.pid()]
     if pids:
@@ -266,20 +277,34 @@ def _held_out_section(groups: dict[str, list[Run]], result: dict, ns: int, seed:
                      f"{fixed_succ} of {fixed_n} | {ge} of {n_starts} |")
     labels = list(tested)
     if len(labels) > 1:
+        pairs = list(itertools.combinations(labels, 2))
+        diffs = {(a, b, m): difference(per_run[a][m], per_run[b][m], ns, seed)
+                 for a, b in pairs for m, *_ in HELD_OUT}
+        adjusted = dict(zip(diffs, holm([d.p for d in diffs.values()]), strict=True))
+        family = sum(math.isfinite(d.p) for d in diffs.values())
         lines += ["", "### Differences on the held-out test", "",
-                  "X - Y of the mean over seeds, 95% bootstrap CI (each group's seeds resampled), "
-                  "and the two-sided permutation p-value (exact over every relabelling of the "
-                  "seeds when there are at most 20,000). Control steps: each seed's mean over its "
-                  "reached test episodes; a seed that reached none is left out (censored), and "
-                  "the n per side says so.", "",
-                  "| X | Y | " + " | ".join(f"{n}: X - Y [95% CI] | p" for _, n, _, _ in HELD_OUT)
-                  + " |", "|" + "---|" * (2 + 2 * len(HELD_OUT))]
-        for a, b in itertools.combinations(labels, 2):
+                  "X - Y of the mean over seeds with its 95% permutation interval (the shifts of X "
+                  "that the test below does not reject: exact coverage under a shift model at any "
+                  "n) and the two-sided permutation p-value (exact over every relabelling of the "
+                  "seeds when there are at most 20,000; at 5 seeds a side never below 2/252 = "
+                  "0.008). Holm: the p-value adjusted over the family of this table's "
+                  f"{family} tests (every pair and metric); a verdict uses the adjusted p of its "
+                  "own stated family. Control steps: each seed's mean over its reached test "
+                  "episodes, shown with the seeds it is over and the episodes reached on each "
+                  "side (a seed that reached none is left out, censored).", "",
+                  "| X | Y | " + " | ".join(f"{n}: X - Y [95% CI] | p | p (Holm)"
+                                            for _, n, _, _ in HELD_OUT)
+                  + " |", "|" + "---|" * (2 + 3 * len(HELD_OUT))]
+        held = result["held_out"]
+        for a, b in pairs:
             cells, key = [], f"{a} - {b}"
             for m, _, _, dspec in HELD_OUT:
-                d = difference(per_run[a][m], per_run[b][m], ns, seed)
-                result.setdefault("held_out_difference", {}).setdefault(key, {})[m] = d.__dict__
-                n = f" (n={d.n_x}, {d.n_y})" if m == "control_steps" else ""
-                cells += [d.fmt(dspec) + n, d.fmt_p()]
+                d, q = diffs[(a, b, m)], adjusted[(a, b, m)]
+                result.setdefault("held_out_difference", {}).setdefault(key, {})[m] = {
+                    **d.__dict__, "p_holm": q, "family": family}
+                n = (f" (seeds {d.n_x}, {d.n_y}; reached {held[a]['reached']}/"
+                     f"{held[a]['episodes']}, {held[b]['reached']}/{held[b]['episodes']})"
+                     if m == "control_steps" else "")
+                cells += [d.fmt(dspec) + n, d.fmt_p(), fmt_p(q)]
             lines.append(f"| {a} | {b} | " + " | ".join(cells) + " |")
     return lines

@@ -4,7 +4,8 @@ A run's score on a metric is the mean of its last ``k`` evaluations (``final_sco
 last point: one evaluation of 16 validation episodes is noisy, and the last point of a curve is
 the most noisy estimate of where it ended. Over the runs (seeds) of one configuration we give the
 mean and the interquartile mean (IQM: the mean of the middle 50%, robust to one outlier seed),
-each with a 95% stratified bootstrap confidence interval, the probability of improvement of one
+each with a 95% stratified bootstrap confidence interval (percentile: at 5 seeds narrower than
+its nominal 95%, and the report says so), the probability of improvement of one
 configuration over another (``P(X > Y)`` for a run of each, ties counting half) and performance
 profiles (the fraction of runs scoring above each tau) -- all with ``rliable`` (Agarwal et al.,
 "Deep Reinforcement Learning at the Edge of the Statistical Precipice", NeurIPS 2021), seeded from
@@ -18,11 +19,19 @@ the threshold drops to 0.5 or less) with the 95% interval of the Kaplan-Meier cu
 log-log) read at 0.5 ("-" where the band does not cross it: not estimable from these runs);
 "not reached" when fewer than half the runs reach it.
 
-The tests behind a verdict: the difference of two groups' mean scores with a 95% bootstrap CI
-(runs resampled within each group) and a two-sided permutation p-value (exact over every split of
-the pooled runs when there are at most ``EXACT_SPLITS`` of them -- 252 for 5 against 5 seeds --
-else a seeded Monte Carlo); for censored times to a threshold, the log-rank test
-(``scipy.stats.logrank``), which uses the censored runs as followed-that-far, not as failures.
+The tests behind a verdict, all exact at 5 against 5 seeds: the difference of two groups' mean
+scores with a two-sided permutation p-value and the permutation interval of the shift (the shifts
+of one group that the same test does not reject at 5%: exact coverage under a location-shift
+model, where a percentile bootstrap over 5 seeds is too narrow) -- exact over every relabelling of
+the pooled runs when there are at most ``EXACT_SPLITS`` of them (252 for 5 against 5 seeds), else
+``reps`` seeded random ones; for censored times to a threshold, the permutation log-rank test (the
+log-rank statistic, which uses a censored run as followed-that-far rather than as a failure,
+referred to its distribution over the same relabellings instead of the large-sample chi-square).
+With 5 runs a side no relabelling test can go below 2/252 = 0.0079, so a family of more than 6 such
+tests cannot reach 0.05 after correction. ``signflip`` tests one group of paired differences
+(a policy's seeds against a deterministic PID; never below 2/32 at 5 seeds). ``holm`` adjusts a family of p-values (Holm's step-down:
+the family-wise error rate held, no independence assumed). Every resampling draws from a stream
+of ``buv.seeding`` named after it: the same data give the same numbers.
 """
 
 from __future__ import annotations
@@ -37,11 +46,13 @@ import numpy as np
 
 from buv.seeding import RunSeeds
 
-__all__ = ["Difference", "Estimate", "Median", "aggregate", "difference", "final_score",
-           "km_median", "logrank_p", "performance_profile", "permutation_p", "pointwise_band",
-           "probability_of_improvement", "speedup", "time_to_threshold"]
+__all__ = ["ALPHA", "Difference", "Estimate", "Median", "aggregate", "difference", "final_score",
+           "holm", "km_median", "logrank_p", "performance_profile", "permutation_p",
+           "pointwise_band", "probability_of_improvement", "shift_interval", "signflip",
+           "speedup", "time_to_threshold"]
 
 EXACT_SPLITS = 20_000  # permutation test: enumerate every split up to this many, else sample
+ALPHA = 0.05  # the level of every interval (1 - ALPHA) and of every verdict (adjusted p <= ALPHA)
 
 
 @dataclass
@@ -287,35 +298,103 @@ def _finite(x: Sequence[float]) -> np.ndarray:
     return a[np.isfinite(a)]
 
 
-def permutation_p(x: Sequence[float], y: Sequence[float], reps: int = 20_000, seed: int = 0) -> float:
-    """Two-sided permutation p-value of ``mean(x) - mean(y)`` (NaN values dropped): the fraction of
-    relabellings of the pooled runs whose |difference| is at least the observed one. Exact (every
-    split) when there are at most ``EXACT_SPLITS`` splits, else ``reps`` seeded random ones (with the
-    observed split counted, so p > 0). NaN when either group is empty."""
+def _relabellings(n: int, k: int, reps: int, seed: int, name: str) -> np.ndarray:
+    """Which of ``n`` pooled runs go to the first group (bool [S, n]), row 0 the observed split
+    (the first ``k`` runs): every split when there are at most ``EXACT_SPLITS`` (itertools'
+    order, which starts with the observed one), else the observed split and ``reps`` random ones
+    from the seeded stream ``name`` (so that p > 0)."""
     import itertools
 
+    if math.comb(n, k) <= EXACT_SPLITS:
+        idx = np.array(list(itertools.combinations(range(n), k))).reshape(-1, k)
+    else:
+        rng = RunSeeds(seed).numpy_generator(name)
+        idx = np.argsort(rng.random((reps, n)), axis=1)[:, :k]
+        idx = np.concatenate([np.arange(k)[None], idx])
+    member = np.zeros((idx.shape[0], n), bool)
+    np.put_along_axis(member, idx, True, axis=1)
+    return member
+
+
+def _tolerance(values: np.ndarray) -> float:
+    """How much smaller than the observed statistic a relabelled one may be and still count as
+    "as extreme" (float sums of the same numbers in another order differ in the last bits)."""
+    return 1e-12 * max(1.0, float(np.abs(values).max())) if values.size else 1e-12
+
+
+def permutation_p(x: Sequence[float], y: Sequence[float], reps: int = 20_000, seed: int = 0) -> float:
+    """Two-sided permutation p-value of ``mean(x) - mean(y)`` (NaN values dropped): the fraction of
+    relabellings of the pooled runs whose |difference| is at least the observed one (exact, or
+    ``reps`` seeded ones with the observed split counted: ``_relabellings``). NaN when either
+    group is empty."""
     a, b = _finite(x), _finite(y)
     if not (a.size and b.size):
         return math.nan
-    pooled, n = np.concatenate([a, b]), a.size
-    observed = abs(a.mean() - b.mean()) - 1e-12 * max(1.0, float(np.abs(pooled).max()))
+    shift = _shift_statistics(a, b, reps, seed)
+    return shift.p(0.0)
+
+
+@dataclass
+class _ShiftStatistics:
+    """The permutation distribution of the mean difference after shifting the first group by
+    ``delta``: relabelling s gives ``A[s] - delta * B[s]`` (the observed one ``d - delta``)."""
+
+    A: np.ndarray
+    B: np.ndarray
+    d: float
+    tol: float
+
+    def p(self, delta: float) -> float:
+        observed = abs(self.d - delta) - self.tol
+        return float((np.abs(self.A - delta * self.B) >= observed).mean())
+
+
+def _shift_statistics(a: np.ndarray, b: np.ndarray, reps: int, seed: int) -> _ShiftStatistics:
+    pooled = np.concatenate([a, b])
+    member = _relabellings(pooled.size, a.size, reps, seed, "report.permutation")
     total = pooled.sum()
-    if math.comb(pooled.size, n) <= EXACT_SPLITS:
-        idx = np.array(list(itertools.combinations(range(pooled.size), n)))
-        sa = pooled[idx].sum(axis=1)
-        diffs = np.abs(sa / n - (total - sa) / b.size)
-        return float((diffs >= observed).mean())
-    rng = RunSeeds(seed).numpy_generator("report.permutation")
-    hits = 1
-    for _ in range(reps):
-        perm = rng.permutation(pooled)
-        hits += abs(perm[:n].mean() - perm[n:].mean()) >= observed
-    return hits / (reps + 1)
+    sa = member @ pooled
+    k = member[:, :a.size].sum(axis=1)  # how many of the first group's runs stay in it
+    A = sa / a.size - (total - sa) / b.size
+    B = k / a.size - (a.size - k) / b.size  # d/d(delta) of minus the relabelled difference
+    return _ShiftStatistics(A, B, float(a.mean() - b.mean()), _tolerance(pooled))
+
+
+def shift_interval(x: Sequence[float], y: Sequence[float], alpha: float = ALPHA,
+                   reps: int = 20_000, seed: int = 0) -> tuple[float, float]:
+    """The (1 - alpha) permutation interval of the shift ``mean(x) - mean(y)``: every delta for
+    which the permutation test of ``x - delta`` against ``y`` gives p > alpha (the connected
+    range around the observed difference, by bisection). Its coverage is exact under a shift
+    model, at any n; it is infinite when no relabelling can reach p <= alpha (e.g. 2 against 2
+    runs), and NaN with fewer than 2 runs a side."""
+    a, b = _finite(x), _finite(y)
+    if a.size < 2 or b.size < 2:
+        return math.nan, math.nan
+    st = _shift_statistics(a, b, reps, seed)
+    if float((np.abs(st.B) >= 1 - 1e-12).mean()) > alpha:  # the p-value's floor far from d
+        return -math.inf, math.inf
+    scale = max(float(np.ptp(np.concatenate([a, b]))), abs(st.d), 1e-12)
+    near = max(1e-9 * scale, 10 * st.tol)  # within float noise of the estimate: a point
+    return tuple(_invert(st.p, st.d, direction, scale, alpha, near) for direction in (-1.0, 1.0))
+
+
+def holm(ps: Sequence[float]) -> list[float]:
+    """Holm-adjusted p-values of one family, in the given order: the i-th smallest of the m finite
+    p-values times (m - i + 1), made non-decreasing, capped at 1 (NaN stays NaN and is not counted
+    in m). Reject where the adjusted p <= alpha: the family-wise error rate is then <= alpha."""
+    p = np.asarray([math.nan if v is None else v for v in ps], float)
+    out = np.full(p.shape, math.nan)
+    ok = np.flatnonzero(np.isfinite(p))
+    order = ok[np.argsort(p[ok], kind="stable")]
+    m = order.size
+    steps = (m - np.arange(m)) * p[order]
+    out[order] = np.minimum(np.maximum.accumulate(steps), 1.0)
+    return [float(v) for v in out]
 
 
 @dataclass
 class Difference:
-    """``mean(x) - mean(y)`` with its 95% bootstrap CI and the permutation p-value."""
+    """``mean(x) - mean(y)`` with its 95% permutation interval and the permutation p-value."""
 
     value: float
     low: float
@@ -327,42 +406,110 @@ class Difference:
     def fmt(self, spec: str = "{:+.2f}") -> str:
         if not math.isfinite(self.value):
             return "-"
-        ci = (f" [{spec.format(self.low)}, {spec.format(self.high)}]"
-              if math.isfinite(self.low) and math.isfinite(self.high) else "")
-        return f"{spec.format(self.value)}{ci}"
+        if math.isnan(self.low) or math.isnan(self.high):
+            return spec.format(self.value)
+        lo = "-inf" if math.isinf(self.low) else spec.format(self.low)
+        hi = "inf" if math.isinf(self.high) else spec.format(self.high)
+        return f"{spec.format(self.value)} [{lo}, {hi}]"
 
     def fmt_p(self) -> str:
-        return "-" if not math.isfinite(self.p) else f"{self.p:.3f}"
+        return fmt_p(self.p)
 
 
-def difference(x: Sequence[float], y: Sequence[float], reps: int = 5000, seed: int = 0) -> Difference:
+def fmt_p(p: float) -> str:
+    """A p-value as the tables print it ('-' when there is none, '< 0.001' below 0.0005)."""
+    if p is None or not math.isfinite(p):
+        return "-"
+    return f"{p:.3f}" if p >= 0.0005 else "< 0.001"
+
+
+def difference(x: Sequence[float], y: Sequence[float], reps: int = 20_000, seed: int = 0
+               ) -> Difference:
     """The difference of means of two groups of runs (NaN scores dropped: censored runs are
-    reported beside it, not averaged), a 95% percentile-bootstrap CI (each group resampled with
-    replacement, seeded) and the two-sided permutation p-value (``permutation_p``)."""
+    reported beside it, not averaged), its 95% permutation interval (``shift_interval``) and the
+    two-sided permutation p-value (``permutation_p``), from the same relabellings."""
     a, b = _finite(x), _finite(y)
     if not (a.size and b.size):
         return Difference(math.nan, math.nan, math.nan, math.nan, a.size, b.size)
-    value = float(a.mean() - b.mean())
-    lo = hi = math.nan
-    if a.size > 1 and b.size > 1:
-        rng = RunSeeds(seed).numpy_generator("report.difference")
-        boots = (a[rng.integers(0, a.size, (reps, a.size))].mean(axis=1)
-                 - b[rng.integers(0, b.size, (reps, b.size))].mean(axis=1))
-        lo, hi = (float(q) for q in np.quantile(boots, [0.025, 0.975]))
-    return Difference(value, lo, hi, permutation_p(a, b, seed=seed), a.size, b.size)
+    lo, hi = shift_interval(a, b, ALPHA, reps, seed)
+    return Difference(float(a.mean() - b.mean()), lo, hi, permutation_p(a, b, reps, seed),
+                      a.size, b.size)
 
 
-def logrank_p(x: tuple[Sequence[float], Sequence[bool]], y: tuple[Sequence[float], Sequence[bool]]
-              ) -> float:
-    """Two-sided log-rank p-value comparing two groups' censored times (``(times, observed)``;
-    observed False: right-censored at that time). NaN when no run of either group reached."""
-    from scipy.stats import CensoredData, logrank
-
-    def data(t, e):
-        t, e = np.asarray(t, float), np.asarray(e, bool)
-        keep = np.isfinite(t)
-        return CensoredData(uncensored=t[keep & e], right=t[keep & ~e])
-
-    if not (np.any(x[1]) or np.any(y[1])):
+def logrank_p(x: tuple[Sequence[float], Sequence[bool]], y: tuple[Sequence[float], Sequence[bool]],
+              reps: int = 20_000, seed: int = 0) -> float:
+    """Two-sided permutation log-rank p-value comparing two groups' censored times (``(times,
+    observed)``; observed False: right-censored at that time): the fraction of relabellings of
+    the pooled (time, observed) pairs whose log-rank chi-square ``(O - E)^2 / V`` is at least the
+    observed one (exact, or seeded: ``_relabellings``). NaN when no run of either group reached."""
+    t = np.concatenate([np.asarray(x[0], float), np.asarray(y[0], float)])
+    e = np.concatenate([np.asarray(x[1], bool), np.asarray(y[1], bool)])
+    in_x = np.arange(t.size) < len(x[0])
+    keep = np.isfinite(t)
+    t, e, in_x = t[keep], e[keep], in_x[keep]
+    if not e.any() or not in_x.any() or in_x.all():
         return math.nan
-    return float(logrank(data(*x), data(*y)).pvalue)
+    times = np.unique(t[e])
+    at_risk = (t[:, None] >= times[None]).astype(float)  # [runs, event times]
+    events = ((t[:, None] == times[None]) & e[:, None]).astype(float)
+    n, d = at_risk.sum(0), events.sum(0)
+    member = _relabellings(t.size, int(in_x.sum()), reps, seed, "report.logrank").astype(float)
+    share = (member @ at_risk) / n  # the first group's share of those at risk at each event time
+    o_minus_e = (member @ events - d * share).sum(1)
+    v = (d * share * (1 - share) * (n - d) / np.maximum(n - 1, 1)).sum(1)
+    chi2 = np.where(v > 0, o_minus_e**2 / np.where(v > 0, v, 1.0), 0.0)
+    return float((chi2 >= chi2[0] - _tolerance(chi2)).mean())  # row 0: the observed split
+
+
+def signflip(d: Sequence[float], reps: int = 20_000, seed: int = 0) -> Difference:
+    """One group of paired differences (e.g. each seed's policy minus a deterministic PID on the
+    same starts): their mean, the two-sided sign-flip p-value (the fraction of the 2^n sign
+    assignments whose |mean| is at least the observed one: exact up to 2^14, else ``reps`` seeded
+    ones with the observed counted) and its 95% interval by inversion (the deltas that the test
+    of ``d - delta`` keeps; exact coverage for differences symmetric about delta). At 5 seeds
+    the p-value cannot go below 2/32 = 0.0625."""
+    a = _finite(d)
+    if not a.size:
+        return Difference(math.nan, math.nan, math.nan, math.nan, 0, 0)
+    n = a.size
+    if n <= 14:
+        signs = 1.0 - 2.0 * ((np.arange(2**n)[:, None] >> np.arange(n)[None]) & 1)
+    else:
+        rng = RunSeeds(seed).numpy_generator("report.signflip")
+        signs = np.concatenate([np.ones((1, n)), rng.choice([-1.0, 1.0], size=(reps, n))])
+    tol = _tolerance(a)
+
+    def p(delta: float) -> float:
+        x = a - delta
+        return float((np.abs(signs @ x) / n >= abs(x.mean()) - tol).mean())
+
+    est = float(a.mean())
+    lo = hi = math.nan
+    if n > 1:
+        floor = 2 / signs.shape[0] if n <= 14 else 1 / signs.shape[0]
+        if floor > ALPHA:
+            lo, hi = -math.inf, math.inf
+        else:
+            scale = max(float(np.ptp(a)), abs(est), 1e-12)
+            near = max(1e-9 * scale, 10 * tol)
+            lo, hi = (_invert(p, est, direction, scale, ALPHA, near) for direction in (-1.0, 1.0))
+    return Difference(est, lo, hi, p(0.0), n, 0)
+
+
+def _invert(p: Callable[[float], float], est: float, direction: float, scale: float,
+            alpha: float, near: float) -> float:
+    """The edge, on one side of ``est``, of the deltas with ``p(delta) > alpha``: doubling steps
+    out from ``est`` until rejected, then bisection to float precision; ``est`` itself when the
+    edge is within ``near`` of it (no spread), infinite when nothing is rejected."""
+    inside, step = est, scale
+    while p(est + direction * step) > alpha:
+        step *= 2
+        if step > 1e12 * scale:  # the callers check that the p-value's floor is <= alpha
+            return direction * math.inf
+    outside = est + direction * step
+    for _ in range(200):
+        mid = 0.5 * (inside + outside)
+        if mid in (inside, outside):
+            break
+        inside, outside = (mid, outside) if p(mid) > alpha else (inside, mid)
+    return est if abs(inside - est) <= near else inside
