@@ -15,7 +15,7 @@ from test_eval import ROOT, make_tiny_sweep
 
 from buv.experiments.results import ResultsError, collect, finished_runs, main
 from buv.report import ReportConfig, build_report
-from buv.report.stats import difference, logrank_p, permutation_p
+from buv.report.stats import difference, holm, logrank_p, permutation_p, shift_interval
 
 RESULTS = ROOT / "docs" / "results"
 TRAINING_RESULTS = sorted(p.parent for p in RESULTS.glob("*/report.md")
@@ -38,21 +38,75 @@ def test_permutation_p_samples_large_groups_deterministically():
     assert permutation_p(x + 3.0, y, reps=2000) == pytest.approx(1 / 2001)  # never as extreme
 
 
-def test_difference_has_the_mean_gap_a_bootstrap_ci_and_p():
-    d = difference([0.9, 1.0, 1.0, 0.8, 1.0], [0.2, 0.4, 0.1, 0.5, 0.3], reps=2000)
+def test_difference_has_the_mean_gap_a_permutation_interval_and_p():
+    d = difference([0.9, 1.0, 1.0, 0.8, 1.0], [0.2, 0.4, 0.1, 0.5, 0.3])
     assert d.value == pytest.approx(0.64) and d.low <= 0.64 <= d.high and d.low > 0
     assert d.p == pytest.approx(2 / 252) and (d.n_x, d.n_y) == (5, 5)
     censored = difference([1.0, math.nan, 2.0], [1.0, 2.0])  # a censored run is left out
     assert censored.n_x == 2 and censored.value == pytest.approx(0.0)
-    assert difference([1.0], [2.0]).fmt() == "-1.00"  # one run each: no CI, still a value
+    assert difference([1.0], [2.0]).fmt() == "-1.00"  # one run each: no interval, still a value
+    assert difference([1.0, 2.0], [3.0, 4.0]).fmt() == "-2.00 [-inf, inf]"  # p >= 1/3 for any shift
+    same = difference([1.0] * 5, [1.0] * 5)
+    assert (same.low, same.high, same.p) == (0.0, 0.0, 1.0)
 
 
-def test_logrank_tells_censored_arms_apart():
+def test_the_permutation_interval_is_the_set_of_shifts_the_test_keeps():
+    x, y = np.array([0.9, 1.0, 1.0, 0.8, 1.0]), np.array([0.2, 0.4, 0.1, 0.5, 0.3])
+    lo, hi = shift_interval(x, y)
+    eps = 1e-6
+    assert permutation_p(x - (lo + eps), y) > 0.05 >= permutation_p(x - (lo - eps), y)
+    assert permutation_p(x - (hi - eps), y) > 0.05 >= permutation_p(x - (hi + eps), y)
+    assert shift_interval(x, y) == (lo, hi)  # exact: no draw at all
+    rng = np.random.default_rng(0)
+    a, b = rng.normal(0, 1, 30), rng.normal(0.5, 1, 30)  # sampled relabellings: like the t interval
+    from scipy.stats import ttest_ind
+
+    t = ttest_ind(a, b).confidence_interval()
+    assert shift_interval(a, b, reps=4000) == pytest.approx((t.low, t.high), abs=0.05)
+    assert shift_interval(a, b, reps=4000, seed=1) == shift_interval(a, b, reps=4000, seed=1)
+
+
+def test_the_permutation_interval_covers_at_five_seeds():
+    """Exact under a shift model: over 300 draws of 5 against 5 normal seeds it covers the true
+    shift about 95% of the time (a percentile bootstrap of the same data covers ~88%)."""
+    rng = np.random.default_rng(1)
+    covered = 0
+    for _ in range(300):
+        lo, hi = shift_interval(rng.normal(1.0, 1.0, 5), rng.normal(0.0, 1.0, 5))
+        covered += lo <= 1.0 <= hi
+    assert 0.92 <= covered / 300 <= 0.99
+
+
+def test_logrank_p_is_the_exact_permutation_log_rank_test():
+    # by hand: 2 against 2 runs, 6 relabellings; chi2 of {1,2} vs {3,4} is 2.88, the largest with
+    # its mirror: p = 2/6; {1,3} vs {2,4} has chi2 0.615, exceeded or matched by 4 of the 6
+    assert logrank_p(([1, 2], [True] * 2), ([3, 4], [True] * 2)) == pytest.approx(1 / 3)
+    assert logrank_p(([1, 3], [True] * 2), ([2, 4], [True] * 2)) == pytest.approx(2 / 3)
     fast = ([10, 20, 30, 40, 50], [True] * 5)
     never = ([100] * 5, [False] * 5)
-    assert logrank_p(fast, never) < 0.01
-    assert logrank_p(fast, fast) > 0.9
+    assert logrank_p(fast, never) == pytest.approx(2 / 252)  # the floor of 5 against 5 runs
+    assert logrank_p(fast, fast) == 1.0
     assert math.isnan(logrank_p(never, never))
+    # many runs: sampled relabellings, seeded, close to the large-sample chi-square
+    from scipy.stats import CensoredData, logrank
+
+    rng = np.random.default_rng(0)
+    tx, ty = rng.exponential(1.0, 40), rng.exponential(1.6, 40)
+    ex, ey = tx < 2, ty < 2
+    tx, ty = np.minimum(tx, 2), np.minimum(ty, 2)
+    p = logrank_p((tx, ex), (ty, ey), reps=4000, seed=2)
+    assert p == logrank_p((tx, ex), (ty, ey), reps=4000, seed=2)
+    ref = logrank(CensoredData(uncensored=tx[ex], right=tx[~ex]),
+                  CensoredData(uncensored=ty[ey], right=ty[~ey])).pvalue
+    assert p == pytest.approx(ref, abs=0.02)
+
+
+def test_holm_adjusts_a_known_family():
+    # sorted 0.005, 0.01, 0.03, 0.04 -> x4, x3, x2, x1 = 0.02, 0.03, 0.06, 0.04 -> monotone 0.06
+    assert holm([0.01, 0.04, 0.03, 0.005]) == pytest.approx([0.03, 0.06, 0.06, 0.02])
+    adjusted = holm([0.01, math.nan, 0.5])  # NaN is not a test: m = 2
+    assert adjusted[0] == pytest.approx(0.02) and math.isnan(adjusted[1]) and adjusted[2] == 0.5
+    assert holm([0.6, 0.9]) == [1.0, 1.0] and holm([]) == []
 
 
 # --- collecting a sweep ---------------------------------------------------------------------------
@@ -143,6 +197,67 @@ def test_committed_report_is_recomputed_from_the_raw_results(exp: Path, tmp_path
     rel = exp.relative_to(ROOT)
     build_report(rel, ReportConfig(out_dir=tmp_path))
     assert (tmp_path / "report.md").read_text() == (exp / "report.md").read_text()
+
+
+def _committed_configurations() -> dict[str, list[Path]]:
+    """The committed training runs, by experiment and overrides less seed (one configuration)."""
+    out: dict[str, list[Path]] = {}
+    for exp in TRAINING_RESULTS:
+        for f in sorted(exp.glob("*/.hydra/overrides.yaml")):
+            own = [o for o in yaml.safe_load(f.read_text()) if not o.startswith("seed=")]
+            out.setdefault(f"{exp.name}: {' '.join(own)}", []).append(f.parent.parent)
+    return out
+
+
+COMMITTED = _committed_configurations()
+
+
+@pytest.mark.parametrize("key", list(COMMITTED))
+def test_every_committed_run_is_the_configuration_it_is_filed_under(key: str):
+    """Its overrides compose, under today's presets, to the config it was trained with: a run of a
+    preset redefined since (methods 4 and 5 before method 3's periods) cannot pass as the new one.
+    One composition per configuration; its other seeds must differ from the first in seed only."""
+    from buv.experiments.results import IGNORED_KEYS, check_relabel
+
+    first, *others = COMMITTED[key]
+    check_relabel(first, key.split(": ", 1)[1].split())
+
+    def config(run: Path) -> dict:
+        cfg = yaml.safe_load((run / ".hydra" / "config.yaml").read_text())
+        return {k: v for k, v in cfg.items() if k not in ("seed", *IGNORED_KEYS)}
+
+    for run in others:
+        assert config(run) == config(first), run
+
+
+def test_committed_claims_are_recomputed_from_the_raw_results(monkeypatch):
+    """docs/results/claims.md is what ``python -m buv.report.claims docs/results`` prints, and
+    docs/results.md carries that table verbatim."""
+    from buv.report.claims import build_claims
+
+    monkeypatch.chdir(ROOT)
+    table = build_claims("docs/results")
+    assert table == (RESULTS / "claims.md").read_text()
+    rows = [line for line in table.splitlines() if line.startswith("|")]
+    assert len(rows) >= 12
+    assert "\n".join(rows) in (ROOT / "docs" / "results.md").read_text()
+
+
+def test_a_claim_verdict_is_its_adjusted_test_in_the_papers_direction(tmp_path, capsys):
+    from buv.report.claims import Claim, Endpoint, main
+
+    def verdict(value, want, p=math.nan, low=math.nan, high=math.nan, family=1):
+        e = Endpoint("x", "", value, want, p, low, high)
+        Claim("k", "", "", "", [e] + [Endpoint("y", "", 0.0, 1, 1.0)] * (family - 1)).adjust()
+        return e.verdict()
+
+    assert verdict(-6.0, -1, p=0.008) == "**supported**"
+    assert verdict(-6.0, +1, p=0.008) == "**contradicted**"
+    assert verdict(-6.0, -1, p=0.008, family=8) == "not separated"  # Holm: 8 x 0.008 = 0.063
+    assert verdict(-6.0, -1, p=0.06) == "not separated"
+    assert verdict(-0.4, +1, low=-0.6, high=-0.1) == "**contradicted**"  # an interval-only row
+    assert verdict(1.2, -1, low=-0.6, high=2.5) == "not separated"
+    assert main([str(tmp_path)]) == 2 and "no fig7/" in capsys.readouterr().err
 
 
 def test_there_are_committed_results_to_recompute():
