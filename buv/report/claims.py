@@ -153,46 +153,56 @@ def _faster(x: Sequence[Run], y: Sequence[Run], seed: int) -> Endpoint:
     return Endpoint("faster", effect, value, +1, p)
 
 
+def _fig7_algorithms() -> list[str]:
+    """Fig. 7's algorithms in the order its preset sweeps them (conf/experiment/fig7.yaml)."""
+    import yaml
+
+    from buv.experiments.results import CONF
+
+    params = yaml.safe_load((CONF / "experiment" / "fig7.yaml").read_text())["hydra"]["sweeper"]
+    return [a.strip() for a in str(params["params"]["+fig7_algo"]).split(",")]
+
+
 def _fig7(root: Path, seed: int) -> list[Claim]:
     runs = find_runs(root / "fig7")
     by = {(r.algo, r.supervised): [] for r in runs}
     for r in runs:
         by[(r.algo, r.supervised)].append(r)
+    algos = [a for a in _fig7_algorithms() if (a, True) in by and (a, False) in by]
     claims = []
-    for key, algo, paper in (
-            ("1", "ddpg", "Indirect (PID) supervision makes DDPG converge faster and end with "
-                          "fewer total costs and control steps (Fig. 7, Sec. V)"),
-            ("2", "td3", "The same for TD3 (Fig. 7)"),
-            ("3", "sac", "The same for SAC (Fig. 7)")):
+    for i, algo in enumerate(algos):
         pid, none = by[(algo, True)], by[(algo, False)]
-        claims.append(Claim(
-            key, paper, f"{algo.upper()}, supervision pid against none (per-frame decay 0.99997: "
-            "far stronger than eq. 18's 0.999 per step, `supervision=pid_per_step` rerun "
+        paper = (f"Indirect (PID) supervision makes {algo.upper()} converge faster and end with "
+                 "fewer total costs and control steps (Fig. 7, Sec. V)" if i == 0 else
+                 f"The same for {algo.upper()} (Fig. 7)")
+        claim = Claim(
+            str(i + 1), paper, f"{algo.upper()}, supervision pid against none (per-frame decay "
+            "0.99997: far stronger than eq. 18's 0.999 per step, `supervision=pid_per_step` rerun "
             "outstanding); 180k frames (paper 1.2M); held-out test, 64 random starts",
             f"{len(pid)} + {len(none)} seeds", [
                 _faster(pid, none, seed),
                 _diff("reward", pid, none, "cumulative_reward", +1, "{:+.1f}", seed),
-                _diff("steps", pid, none, "control_steps", -1, "{:+.1f}", seed)]).adjust())
-    sac = claims[-1]
-    failed = [r.seed for r in by[("sac", True)] if _test(r, "success_rate") == 0.0]
-    if failed:
-        sac.note = (f"Supervised SAC seed{'s' if len(failed) > 1 else ''} "
-                    f"{', '.join(map(str, failed))} lost the target from every held-out start; "
-                    "how often that happens needs more seeds")
-    claims.append(_beats_pid(by, seed))
+                _diff("steps", pid, none, "control_steps", -1, "{:+.1f}", seed)]).adjust()
+        failed = [r.seed for r in pid if _test(r, "success_rate") == 0.0]
+        if failed:
+            claim.note = (f"Supervised {algo.upper()} seed{'s' if len(failed) > 1 else ''} "
+                          f"{', '.join(map(str, failed))} lost the target from every held-out "
+                          "start; how often that happens needs more seeds")
+        claims.append(claim)
+    claims.append(_beats_pid(by, algos, seed))
     return claims
 
 
-def _beats_pid(by: dict, seed: int) -> Claim:
+def _beats_pid(by: dict, algos: list[str], seed: int) -> Claim:
     ends = []
-    for algo in ("ddpg", "td3", "sac"):
+    for algo in algos:
         rs = by[(algo, True)]
         gap = [_test(r, "cumulative_reward") - float(r.held_out()["pid"]["test"]["cumulative_reward"])
                for r in rs]
         d = signflip(gap, seed=seed)
         ends.append(Endpoint(algo.upper(), f"{d.fmt('{:+.1f}')} (seeds {min(gap):+.1f} to "
                                            f"{max(gap):+.1f})", d.value, +1, d.p))
-    return Claim("4", "Supervision trains the actor \"until it surpasses the supervisory "
+    return Claim(str(len(algos) + 1), "Supervision trains the actor \"until it surpasses the supervisory "
                  "controller\" (Sec. IV)", "held-out test reward of the supervised policies minus "
                  "the (deterministic) PID's on the same 64 starts; 180k frames",
                  "5 seeds each", ends,
