@@ -50,6 +50,7 @@ FLOOR = {
     "experiments.table3": {"experiments"},
     "experiments.gompertz": {"experiments"},
     "report.cli": {"experiments", "report"},
+    "report.claims": {"conf", "experiments", "report"},  # the presets and the studies it recomputes
     "report.__main__": {"report.cli"},
     "bench": {"__init__", "conf", "config", "report", "train"},
     "cli": set(),  # runs each command by its module's name

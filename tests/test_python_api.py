@@ -21,7 +21,7 @@ TINY = ["total_frames=256", "num_envs=4", "collector.frames_per_batch=128",
 def test_compose_config_is_the_command_lines_config():
     cfg = buv.compose_config(["algo=td3", "seed=3"])
     assert cfg.algo.name == "td3" and cfg.seed == 3
-    assert cfg.replay.n_steps == 3 and cfg.algo.gamma == 0.98  # conf/config.yaml's tuned values
+    assert cfg.replay.n_steps == 3 and cfg.algo.gamma == 0.98  # buv/conf/config.yaml's tuned values
     assert buv.compose_config(["experiment=method1"]).replay.n_steps == 1  # a preset
     with pytest.raises(ConfigError, match="total_frame"):
         buv.compose_config(["+total_frame=5"])

@@ -5,3 +5,7 @@ outside a command uses ``hydra.initialize_config_module(CONFIG_MODULE)``. The sc
 every key is ``buv.config``; ``buv.eval.EvalRunConfig`` for the evaluation."""
 
 CONFIG_MODULE = "buv.conf"
+
+from pathlib import Path  # noqa: E402
+
+CONF_DIR = Path(__file__).resolve().parent  # its YAML files, for code that reads one as data

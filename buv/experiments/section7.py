@@ -41,7 +41,7 @@ from buv.experiments.studies import (
 
 __all__ = ["GOMPERTZ_SCENARIOS", "grid", "main"]
 
-GOMPERTZ_SCENARIOS = ("static", "line", "random_walk", "push_line")  # conf/eval/section7.yaml's
+GOMPERTZ_SCENARIOS = ("static", "line", "random_walk", "push_line")  # buv/conf/eval/section7.yaml's
 BASELINE = "pid"
 
 

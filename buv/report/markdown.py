@@ -15,6 +15,8 @@ from buv.report.stats import (
     aggregate,
     difference,
     final_score,
+    fmt_p,
+    holm,
     km_median,
     logrank_p,
     performance_profile,
@@ -81,7 +83,9 @@ def build_report(sweep_dir: str | Path, cfg: ReportConfig | None = None) -> dict
              f"{len(runs)} runs in {len(groups)} configurations. A run's final score is the mean "
              f"of its last {k} evaluations (the training loop's validation set). Over the seeds "
              f"of a configuration: mean and IQM (interquartile mean) with 95% stratified "
-             f"bootstrap CIs (rliable, {ns} resamples, seeded). Control steps average the "
+             f"bootstrap CIs (rliable, {ns} resamples, seeded; percentile intervals, which at 5 "
+             "seeds are narrower than their nominal 95%: they describe the spread, the "
+             "comparisons rest on the exact tests below). Control steps average the "
              "reached validation episodes; a run none of whose last evaluations reached is "
              "censored: counted in *reached*, left out of the estimate. A run stopped before its "
              "total_frames is *unfinished*: its scores are those at the frames it reached, and "
@@ -120,7 +124,8 @@ def build_report(sweep_dir: str | Path, cfg: ReportConfig | None = None) -> dict
     if len(labels) > 1:
         lines += ["", f"## Probability of improvement (final `{cfg.metric}`)", "",
                   "P(X > Y): the probability that a run of X scores higher than a run of Y (ties "
-                  "count half), with its 95% bootstrap CI; 0.5 is no difference.", "",
+                  "count half), with its 95% bootstrap CI (percentile: narrower than nominal at "
+                  "5 runs a side); 0.5 is no difference.", "",
                   "| X | Y | P(X > Y) |", "|---|---|---|"]
         for a, b in itertools.combinations(labels, 2):
             p = probability_of_improvement(scores[a][cfg.metric], scores[b][cfg.metric], ns, seed)
@@ -165,25 +170,32 @@ def build_report(sweep_dir: str | Path, cfg: ReportConfig | None = None) -> dict
         lines.append(("| " + (task or "-") + " " if task_col else "")
                      + f"| {algo} | {sup_s} | {sum(obs)}/{len(rs)}{unfinished_note(rs)} | "
                      f"{med_f.fmt('{:.0f}')} | {med_w.fmt('{:.1f}')} |")
-    speed_lines = []
+    speed = {}
     for task, algo in sorted({(t, a) for t, a, _ in by_arm}):
         if (task, algo, True) not in times or (task, algo, False) not in times:
             continue
         ratio = speedup(times[(task, algo, False)], times[(task, algo, True)], min(ns, 2000), seed)
-        p = logrank_p(times[(task, algo, False)], times[(task, algo, True)])
-        result["speedup"][(f"{task}: " if task_col else "") + algo] = {**ratio.__dict__,
-                                                                      "logrank_p": p}
-        speed_lines.append(("| " + (task or "-") + " " if task_col else "")
-                           + f"| {algo} | {ratio.fmt('{:.2f}')} | "
-                           f"{'-' if not math.isfinite(p) else f'{p:.3f}'} |")
-    if speed_lines:
+        speed[(task, algo)] = (ratio, logrank_p(times[(task, algo, False)],
+                                                times[(task, algo, True)], seed=seed))
+    if speed:
+        adjusted = holm([p for _, p in speed.values()])
         lines += ["", "Speed-up from supervision: KM median frames without / with (> 1: supervision "
-                  "reaches the threshold sooner), 95% bootstrap CI (runs resampled within each "
-                  "arm; a resample whose median is not reached counts as infinitely slow); '-' "
-                  "when either median is not reached. Log-rank p: the two-sided test that the "
-                  "two arms' censored times to the threshold come from one distribution.", "",
-                  ("| task " if task_col else "") + "| algorithm | speed-up | log-rank p |",
-                  "|---" * (3 + task_col) + "|", *speed_lines]
+                  "reaches the threshold sooner), 95% bootstrap CI (percentile, runs resampled "
+                  "within each arm; a resample whose median is not reached counts as infinitely "
+                  "slow; at 5 runs an arm narrower than nominal); '-' when either median is not "
+                  "reached. Log-rank p: the two-sided test that the two arms' censored times to "
+                  "the threshold come from one distribution, exact: the log-rank statistic over "
+                  "every relabelling of the pooled runs (seeded random ones past 20,000), never "
+                  "below 2/252 = 0.008 at 5 runs an arm. Holm: adjusted over the family of this "
+                  f"table's {sum(math.isfinite(p) for _, p in speed.values())} log-rank tests.",
+                  "", ("| task " if task_col else "")
+                  + "| algorithm | speed-up | log-rank p | log-rank p (Holm) |",
+                  "|---" * (4 + task_col) + "|"]
+        for ((task, algo), (ratio, p)), q in zip(speed.items(), adjusted, strict=True):
+            result["speedup"][(f"{task}: " if task_col else "") + algo] = {
+                **ratio.__dict__, "logrank_p": p, "logrank_p_holm": q}
+            lines.append(("| " + (task or "-") + " " if task_col else "")
+                         + f"| {algo} | {ratio.fmt('{:.2f}')} | {fmt_p(p)} | {fmt_p(q)} |")
 
     with_pid = {t: [r for r in runs if r.task == t and r.pid()] for t in tasks}
     with_pid = {t: rs for t, rs in with_pid.items() if rs}
@@ -287,20 +299,34 @@ def _held_out_section(groups: dict[str, list[Run]], result: dict, ns: int, seed:
                      f"{fixed_succ} of {fixed_n} | {ge} of {n_starts} |")
     labels = list(tested)
     if len(labels) > 1:
+        pairs = list(itertools.combinations(labels, 2))
+        diffs = {(a, b, m): difference(per_run[a][m], per_run[b][m], ns, seed)
+                 for a, b in pairs for m, *_ in HELD_OUT}
+        adjusted = dict(zip(diffs, holm([d.p for d in diffs.values()]), strict=True))
+        family = sum(math.isfinite(d.p) for d in diffs.values())
         lines += ["", "### Differences on the held-out test", "",
-                  "X - Y of the mean over seeds, 95% bootstrap CI (each group's seeds resampled), "
-                  "and the two-sided permutation p-value (exact over every relabelling of the "
-                  "seeds when there are at most 20,000). Control steps: each seed's mean over its "
-                  "reached test episodes; a seed that reached none is left out (censored), and "
-                  "the n per side says so.", "",
-                  "| X | Y | " + " | ".join(f"{n}: X - Y [95% CI] | p" for _, n, _, _ in HELD_OUT)
-                  + " |", "|" + "---|" * (2 + 2 * len(HELD_OUT))]
-        for a, b in itertools.combinations(labels, 2):
+                  "X - Y of the mean over seeds with its 95% permutation interval (the shifts of X "
+                  "that the test below does not reject: exact coverage under a shift model at any "
+                  "n) and the two-sided permutation p-value (exact over every relabelling of the "
+                  "seeds when there are at most 20,000; at 5 seeds a side never below 2/252 = "
+                  "0.008). Holm: the p-value adjusted over the family of this table's "
+                  f"{family} tests (every pair and metric); a verdict uses the adjusted p of its "
+                  "own stated family. Control steps: each seed's mean over its reached test "
+                  "episodes, shown with the seeds it is over and the episodes reached on each "
+                  "side (a seed that reached none is left out, censored).", "",
+                  "| X | Y | " + " | ".join(f"{n}: X - Y [95% CI] | p | p (Holm)"
+                                            for _, n, _, _ in HELD_OUT)
+                  + " |", "|" + "---|" * (2 + 3 * len(HELD_OUT))]
+        held = result["held_out"]
+        for a, b in pairs:
             cells, key = [], f"{a} - {b}"
             for m, _, _, dspec in HELD_OUT:
-                d = difference(per_run[a][m], per_run[b][m], ns, seed)
-                result.setdefault("held_out_difference", {}).setdefault(key, {})[m] = d.__dict__
-                n = f" (n={d.n_x}, {d.n_y})" if m == "control_steps" else ""
-                cells += [d.fmt(dspec) + n, d.fmt_p()]
+                d, q = diffs[(a, b, m)], adjusted[(a, b, m)]
+                result.setdefault("held_out_difference", {}).setdefault(key, {})[m] = {
+                    **d.__dict__, "p_holm": q, "family": family}
+                n = (f" (seeds {d.n_x}, {d.n_y}; reached {held[a]['reached']}/"
+                     f"{held[a]['episodes']}, {held[b]['reached']}/{held[b]['episodes']})"
+                     if m == "control_steps" else "")
+                cells += [d.fmt(dspec) + n, d.fmt_p(), fmt_p(q)]
             lines.append(f"| {a} | {b} | " + " | ".join(cells) + " |")
     return lines

@@ -4,7 +4,7 @@
 kernel drops it when the process dies, even by SIGKILL, so a stale lock never blocks a resume).
 ``check_resume_config`` refuses, before anything is written, a resume whose config contradicts
 the run it continues, and a fresh run into a dir that already holds one. ``RunDirCallback`` (a
-``hydra.callbacks`` entry of ``conf/config.yaml``) runs before Hydra writes anything: it refuses
+``hydra.callbacks`` entry of ``buv/conf/config.yaml``) runs before Hydra writes anything: it refuses
 a run dir that cannot be written, and locks a sweep dir for the whole sweep, so that a second
 sweep into it is refused before it touches the first one's ``multirun.yaml`` or runs.
 """
@@ -124,7 +124,7 @@ def _check_writable(key: str, path: Path) -> None:
 
 
 class RunDirCallback(Callback):
-    """Hydra callback (``conf/config.yaml``, ``hydra.callbacks``): before a run, its run dir is
+    """Hydra callback (``buv/conf/config.yaml``, ``hydra.callbacks``): before a run, its run dir is
     writable; before a sweep, its sweep dir is writable, not in use by another sweep, and holds
     no earlier sweep's runs (a run with ``checkpoints/last.pt``). The sweep dir stays locked
     until the sweep ends (or its process dies)."""
