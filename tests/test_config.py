@@ -19,10 +19,10 @@ CONF = Path(buv.conf.__file__).parent  # the YAML shipped inside the package
 
 GROUPS = {
     "algo": list(ALGORITHMS),  # one YAML per registry entry
-    "supervision": ["pid", "none"],
+    "supervision": ["pid", "none", "pid_per_step"],
     "replay": ["prioritized", "uniform"],
     "exploration": ["decay", "none"],
-    "target_update": ["periodic", "soft"],
+    "target_update": ["periodic", "soft", "asynchronous"],
     "task": ["static", "line", "random_walk", "mixture"],
     "disturbance": ["none", "state", "control", "push", "mixed"],
     "logger": ["wandb", "csv", "tensorboard", "none"],

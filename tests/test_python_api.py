@@ -7,12 +7,13 @@ import re
 
 import numpy as np
 import pytest
+from conftest import ROOT
 
 import buv
 import buv.api
 from buv.config import ConfigError
 
-README = buv.api.CONF_DIR.parent / "README.md"
+README = ROOT / "README.md"
 TINY = ["total_frames=256", "num_envs=4", "collector.frames_per_batch=128",
         "collector.init_frames=128", "eval.interval_frames=128", "algo.batch_size=32",
         "eval.pid_baseline=false", "eval.validation_starts=4", "logger.progress_bar=false"]

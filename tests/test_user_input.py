@@ -22,10 +22,10 @@ import numpy as np
 import pytest
 import torch
 import yaml
+from conftest import ROOT, TINY, ok, run_train
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from test_faults import logged_frames, start_train, wait_for
-from test_train_e2e import ROOT, TINY, ok, run_train
 
 from buv.training.checkpoint import BEST, LAST, load_checkpoint
 

@@ -15,10 +15,10 @@ template: |-
 
   Groups (group=option; the default first):
     algo=${buv.algorithms:}the learner and its hyper-parameters (buv/algorithms/registry/)
-    supervision=pid | none                   the PID supervisor mixed in at a decaying rate, eqs. 17-19
+    supervision=pid | none | pid_per_step    the PID supervisor mixed in at a decaying rate, eqs. 17-19
     replay=prioritized | uniform             the replay buffer (buv/replay.py)
     exploration=decay | none                 Gaussian action noise, decaying per episode (eq. 20)
-    target_update=periodic | soft            target networks: copies every few updates, or Polyak
+    target_update=periodic | soft | asynchronous   target networks: copies every few updates, or Polyak
     task=static | line | random_walk | mixture   the target's motion (-> env.task, buv/sim/target.py)
     disturbance=none | state | control | push | mixed   disturbances of section VII (-> env.disturbance)
     logger=wandb | csv | tensorboard | none  where metrics go (wandb offline); metrics.csv always
