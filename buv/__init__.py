@@ -10,19 +10,17 @@ with the command line's config, ``buv.compose_config(overrides)`` (``buv.api``).
 
 import gymnasium as _gym
 
-from buv.envs import EnvConfig, make_env
-
 if "buv/Tracking-v0" not in _gym.registry:
     _gym.register(id="buv/Tracking-v0", entry_point="buv.envs.gym_env:BUVTrackingGymEnv",
                   vector_entry_point="buv.envs.gym_vector:BUVTrackingVectorEnv")
 
-
-
-_LAZY = {"load_policy": "buv.load", "train_policy": "buv.api", "compose_config": "buv.api"}
+_LAZY = {"EnvConfig": "buv.envs", "make_env": "buv.envs", "load_policy": "buv.load",
+         "train_policy": "buv.api", "compose_config": "buv.api"}
 
 
 def __getattr__(name: str):
-    # these pull in the training stack (config, models): imported on first use only
+    # each pulls in torch and the stack: imported on first use, so that importing a light
+    # submodule (buv.cli answering --help, buv.conf) does not pay for it
     if name in _LAZY:
         import importlib
 

@@ -2,12 +2,19 @@
 ``buv-export`` are ``python -m buv.train`` (``buv.eval``, ``buv.report``, ``buv.export``) under a
 name of their own, which is what Hydra's tab completion needs:
 ``eval "$(buv-train -sc install=bash)"`` (it completes an installed command, not ``python -m``).
+
+``--help`` is answered here, before the command's module (and torch with it) is imported:
+``buv-train`` / ``buv-eval`` print their Hydra help template (``buv.conf.help_text``, the text
+``python -m buv.train --help`` prints), ``buv-export`` its module's docstring.
 """
 
 from __future__ import annotations
 
+import ast
 import importlib.util
 import sys
+
+HELP_FLAGS = ("-h", "--help")
 
 
 def _run(module: str) -> None:
@@ -24,11 +31,31 @@ def _run(module: str) -> None:
     exec(spec.loader.get_code(module), main.__dict__)
 
 
+def _asks_help() -> bool:
+    return any(a in HELP_FLAGS for a in sys.argv[1:])
+
+
+def _module_doc(module: str) -> str:
+    """A module's docstring, read from its source without running it."""
+    spec = importlib.util.find_spec(module)
+    return ast.get_docstring(ast.parse(spec.loader.get_source(module))) or ""
+
+
 def train() -> None:
+    if _asks_help():
+        from buv.conf import help_text
+
+        print(help_text("train"))
+        return
     _run("buv.train")
 
 
 def evaluate() -> None:
+    if _asks_help():
+        from buv.conf import help_text
+
+        print(help_text("eval"))
+        return
     _run("buv.eval")
 
 
@@ -37,4 +64,7 @@ def report() -> None:
 
 
 def export() -> None:
+    if _asks_help():
+        print(_module_doc("buv.export"))
+        return
     _run("buv.export")

@@ -264,10 +264,11 @@ def register_configs() -> None:
     cs.store(name="train_schema", node=node)
     for algo in ALGORITHMS.values():
         cs.store(group="schema/algo", name=algo.name, node=algo.config)
-    # buv-train --help (buv/conf/hydra/help/train.yaml) lists the registry's algorithms, padded
-    # to the column of the line's description
-    OmegaConf.register_new_resolver("buv.algorithms",
-                                    lambda: " | ".join(ALGORITHMS).ljust(34) + "  ", replace=True)
+    # buv-train --help (buv/conf/hydra/help/train.yaml) lists the algorithms, padded to the column
+    # of the line's description (buv.conf: the fast --help of buv.cli resolves it the same way)
+    from buv.conf import algorithms_column
+
+    OmegaConf.register_new_resolver("buv.algorithms", algorithms_column, replace=True)
 
 
 register_configs()

@@ -34,7 +34,7 @@ APPLICATION = None  # marker: a top-level package that is not a lower layer
 # commands over runs and parts. The map is checked to be acyclic: nothing imports back up.
 FLOOR = {
     # the schema (buv.conf: its YAML) and the parts
-    "config": set(),
+    "config": {"conf"},  # the help template's resolver (buv.conf.algorithms_column)
     "conf": set(),
     "training": set(),  # the training run's parts: collection, logging, checkpoints, run dirs
     "load": {"config", "training"},  # a trained policy back from a run dir or .pt
@@ -53,7 +53,7 @@ FLOOR = {
     "report.claims": {"conf", "experiments", "report"},  # the presets and the studies it recomputes
     "report.__main__": {"report.cli"},
     "bench": {"__init__", "conf", "config", "report", "train"},
-    "cli": set(),  # runs each command by its module's name
+    "cli": {"conf"},  # runs each command by its module's name; --help from buv.conf
     "__init__": {"api", "load"},  # the public API
 }
 

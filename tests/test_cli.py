@@ -99,3 +99,35 @@ def test_train_help_is_short_lists_every_training_group_and_no_evaluation_group(
                                            ("buv-report", "sweep_dir")])
 def test_eval_and_report_scripts_run_their_modules(bin_dir, script, expect):
     assert expect in run_script(bin_dir, script, "--help").stdout
+
+
+@pytest.mark.parametrize("script,func,module", [("buv-train", "train", "buv.train"),
+                                                ("buv-eval", "evaluate", "buv.eval")])
+def test_help_is_hydras_text_answered_before_torch_is_imported(script, func, module):
+    """``buv-train --help`` / ``buv-eval --help`` print exactly what Hydra prints for the module,
+    from buv.conf alone: torch (and the training stack) is never imported to answer."""
+    fast = subprocess.run(
+        [sys.executable, "-c", f"import sys; sys.argv = [{script!r}, '--help']; import buv.cli; "
+         f"buv.cli.{func}(); sys.exit(3 if 'torch' in sys.modules else 0)"],
+        cwd=ROOT, env=cli_env(), capture_output=True, text=True, timeout=120)
+    assert fast.returncode == 0, ("torch was imported" if fast.returncode == 3 else fast.stderr)
+    hydra = subprocess.run([sys.executable, "-m", module, "--help"], cwd=ROOT, env=cli_env(),
+                           capture_output=True, text=True, timeout=120)
+    assert hydra.returncode == 0, hydra.stderr[-3000:]
+    assert fast.stdout == hydra.stdout and script in fast.stdout.splitlines()[0]
+
+
+def test_eval_help_lists_what_where_and_what_it_writes_and_no_training_group(bin_dir):
+    text = run_script(bin_dir, "buv-eval", "--help").stdout
+    for key in ("controller=", "checkpoint=", "scenarios=", "eval=", "gompertz=", "video=true",
+                "metrics.json", "summary.md"):
+        assert key in text, key
+    for group in ("algo=", "supervision=", "replay=", "exploration=", "target_update="):
+        assert group not in text, group
+
+
+@pytest.mark.parametrize("script", ["buv-report", "buv-export"])
+def test_every_usage_line_names_its_console_script(bin_dir, script):
+    text = run_script(bin_dir, script, "--help").stdout
+    assert text.lstrip().startswith(f"usage: {script}") or text.lstrip().startswith(f"``{script}"), \
+        text[:200]

@@ -8,6 +8,7 @@ defaults:
   - eval_schema           # buv.eval.EvalRunConfig: types every key below
   - _self_
   - eval: null            # presets in buv/conf/eval/: table3 | fig7 | section7 | robustness
+  - override hydra/help: eval   # buv-eval --help: buv/conf/hydra/help/eval.yaml
 
 num_threads: 1
 controller: auto          # auto | pid | checkpoint | both

@@ -15,12 +15,18 @@ from buv.report.runs import ReportError
 log = logging.getLogger("buv.report")
 
 
+def _prog(module_form: str) -> str:
+    """The usage line's name: the console script's (``buv-report``) when run as one."""
+    name = Path(sys.argv[0]).name if sys.argv and sys.argv[0] else ""
+    return name if name.startswith("buv-") else module_form
+
+
 def main(argv: list[str] | None = None) -> int:
     import torch
 
     torch.set_num_threads(1)
     d = ReportConfig()
-    p = argparse.ArgumentParser(prog="python -m buv.report",
+    p = argparse.ArgumentParser(prog=_prog("python -m buv.report"),
                                 description="Aggregate a training multirun into report.md and figures, or "
                                 "rebuild a study dir's table.md.")
     p.add_argument("sweep_dir", help="a multirun dir of python -m buv.train -m (or one run dir), "
