@@ -257,6 +257,20 @@ def test_a_claim_verdict_is_its_adjusted_test_in_the_papers_direction(tmp_path, 
 
 def test_there_are_committed_results_to_recompute():
     assert {p.name for p in TRAINING_RESULTS} >= {"fig7", "table2"}
+    assert {p.relative_to(RESULTS).as_posix() for p in STUDY_RESULTS} >= {"table3", "gompertz"}
+
+
+# the evaluation-only studies (Table III, Gompertz, Section VII): study.json + episodes.csv
+STUDY_RESULTS = sorted(p.parent for p in RESULTS.rglob("study.json")) if RESULTS.is_dir() else []
+
+
+@pytest.mark.parametrize("study", STUDY_RESULTS, ids=lambda p: p.relative_to(RESULTS).as_posix())
+def test_committed_study_table_is_recomputed_from_its_episodes(study: Path):
+    """Each committed study's table.md is what ``python -m buv.report <study dir>`` writes from its
+    episodes.csv and study.json alone (no rollout is rerun)."""
+    from buv.experiments.studies import TABLE_FILE, report_study
+
+    assert report_study(study) == (study / TABLE_FILE).read_text()
 
 
 def test_iqm_is_rliables_trimmed_mean():
