@@ -34,6 +34,7 @@ import signal
 import sys
 import time
 from collections.abc import Callable
+from contextlib import contextmanager
 from functools import partial
 from pathlib import Path
 
@@ -394,10 +395,34 @@ def _fail(message: str, code: int, to_log: bool = True):
     raise SystemExit(code)
 
 
+@contextmanager
+def _signals_held():
+    """Ctrl-C / SIGTERM wait until the block ends, then take effect: OmegaConf turns a
+    KeyboardInterrupt raised inside ``OmegaConf.structured`` into an unrelated AttributeError (a
+    traceback instead of the start-up interrupt message), so composing the schema is not
+    interrupted mid-way. The signal is recorded and raised again right after, to the handler that
+    was there before."""
+    got: list[int] = []
+    try:
+        old = {s: signal.signal(s, lambda signum, frame: got.append(signum))
+               for s in (signal.SIGINT, signal.SIGTERM)}
+    except ValueError:  # not the main thread (a launcher's worker): leave signals alone
+        yield
+        return
+    try:
+        yield
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+        if got:
+            signal.raise_signal(got[0])
+
+
 def run(cfg, run_dir: Path, on_start: Callable[[], None] | None = None) -> dict[str, float]:
     """Validate, lock the run dir, check a resume against its checkpoint (and the run dir
     against what it needs), then train; ``on_start`` runs when the run is known to start."""
-    config = load_config(cfg)
+    with _signals_held():
+        config = load_config(cfg)
     check_machine(config)
     with RunDirLock(run_dir):
         checkpoint, reused = None, False

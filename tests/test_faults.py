@@ -214,3 +214,17 @@ def test_resuming_a_finished_run_is_a_no_op_and_a_smaller_budget_is_refused(tmp_
     assert metrics_rows(run_dir) == rows
     proc = run_train(f"resume={run_dir}", f"total_frames={before - 64}", timeout=120)
     assert proc.returncode == 2 and f"must be >= {before}" in proc.stderr
+
+
+def test_a_ctrl_c_while_the_config_is_composed_takes_effect_after_it():
+    """OmegaConf would turn a KeyboardInterrupt inside ``OmegaConf.structured`` into an unrelated
+    AttributeError: ``buv.train`` holds Ctrl-C over the composition and raises it right after."""
+    from buv.train import _signals_held
+
+    steps = []
+    with pytest.raises(KeyboardInterrupt):
+        with _signals_held():
+            signal.raise_signal(signal.SIGINT)
+            steps.append("composed")  # not interrupted
+    assert steps == ["composed"]
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # handler restored
