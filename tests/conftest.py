@@ -18,10 +18,13 @@ import os
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
+import yaml
 
 torch.set_num_threads(1)
 
@@ -151,3 +154,97 @@ SAC_RUN = [*tiny_run_overrides("sac", "pid"), "model.actor_hidden=[32,16]"]
 @pytest.fixture(scope="session")
 def sac_run(trained_run) -> Path:
     return trained_run(*SAC_RUN)
+
+
+# --- a training run driven as a process (the fault and user-input tests) -------------------------
+def start_train(*overrides: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "buv.train", *overrides], cwd=ROOT, env=cli_env(),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def logged_frames(run_dir: Path) -> int:
+    try:
+        with (run_dir / "metrics.csv").open(newline="") as f:
+            return max((int(r["frames"]) for r in csv.DictReader(f) if r.get("frames")), default=0)
+    except (OSError, ValueError, KeyError):
+        return 0
+
+
+def wait_for(cond, proc: subprocess.Popen, timeout: float = 120.0) -> None:
+    t0 = time.monotonic()
+    while not cond():
+        assert proc.poll() is None, proc.communicate()[1][-3000:]
+        assert time.monotonic() - t0 < timeout, "timed out"
+        time.sleep(0.05)
+
+
+# --- the config as the command line composes it --------------------------------------------------
+def composed(*overrides: str):
+    from hydra import compose, initialize_config_module
+
+    from buv.config import load_config
+
+    with initialize_config_module(config_module="buv.conf", version_base="1.3"):
+        return load_config(compose(config_name="config", overrides=list(overrides)))
+
+
+# --- a synthetic sweep as buv.train writes it (the report tests) ---------------------------------
+FRAMES = list(range(1000, 10001, 1000))
+# supervision -> per seed: (frames at which eval success first reaches >= 0.9 or None,
+#                           final success, final cumulative reward, final control steps)
+SYNTH = {
+    True: [(3000, 1.0, 10.0, 30.0), (3000, 0.9, 12.0, 32.0), (4000, 1.0, 14.0, float("nan")),
+           (9000, 0.95, 30.0, 40.0)],
+    False: [(6000, 1.0, 5.0, 50.0), (8000, 0.9, 6.0, 52.0), (10000, 1.0, 7.0, 54.0),
+            (None, 0.5, -3.0, float("nan"))],
+}
+
+
+def wall_rate(seed: int) -> float:
+    return 0.01 + 0.001 * seed  # [s/frame]
+
+
+def write_run(d: Path, seed: int, sup: bool, hit, final_success, final_reward, final_steps,
+              overrides: bool = True) -> None:
+    """A run dir as buv.train writes it: .hydra/{config,overrides}.yaml and a wide metrics.csv
+    with a pid/* row at frame 0, eval/* rows at the eval frames and train/perf rows between."""
+    (d / ".hydra").mkdir(parents=True)
+    cfg = {"seed": seed, "total_frames": 10000, "algo": {"name": "ddpg", "gamma": 0.95},
+           "supervision": {"enabled": sup, "pro0": 1.0 if sup else 0.0},
+           "logger": {"backend": "none"}, "env": {"task": {"max_steps": 200}}}
+    (d / ".hydra" / "config.yaml").write_text(yaml.safe_dump(cfg))
+    if overrides:
+        ov = [f"seed={seed}", f"supervision={'pid' if sup else 'none'}", "total_frames=10000"]
+        (d / ".hydra" / "overrides.yaml").write_text(yaml.safe_dump(ov))
+    cols = ["frames", "pid/success_rate", "pid/control_steps", "pid/cumulative_reward",
+            "eval/success_rate", "eval/reach_rate", "eval/hold_fraction", "eval/control_steps",
+            "eval/cumulative_reward", "train/episode_reward", "perf/wall_time", "perf/frames_per_s"]
+    rows = [{"frames": 0, "pid/success_rate": 1, "pid/control_steps": 25.5,
+             "pid/cumulative_reward": 159.26}]
+    for f in FRAMES:
+        rows.append({"frames": f - 500, "train/episode_reward": -1.0,
+                     "perf/wall_time": (f - 500) * wall_rate(seed), "perf/frames_per_s": 100})
+        reached = hit is not None and f >= hit
+        last = f == FRAMES[-1]
+        success = final_success if last else (max(final_success, 0.9) if reached else 0.5)
+        rows.append({"frames": f, "eval/success_rate": success, "eval/reach_rate": 1.0,
+                     "eval/hold_fraction": 0.8,
+                     "eval/control_steps": final_steps if last else 40.0,
+                     "eval/cumulative_reward": final_reward if last else 0.0})
+        rows.append({"frames": f, "train/episode_reward": -1.0,
+                     "perf/wall_time": f * wall_rate(seed), "perf/frames_per_s": 100})
+    with (d / "metrics.csv").open("w", newline="") as fh:
+        w = csv.DictWriter(fh, cols, restval="")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: ("nan" if isinstance(v, float) and np.isnan(v) else v) for k, v in r.items()})
+
+
+def synthetic_sweep(root: Path, overrides: bool = True) -> Path:
+    job = 0
+    for seed in range(4):
+        for sup in (True, False):
+            write_run(root / str(job), seed, sup, *SYNTH[sup][seed], overrides=overrides)
+            job += 1
+    (root / "multirun.yaml").write_text("hydra: {}\n")
+    return root

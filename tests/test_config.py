@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from hydra import compose, initialize_config_module
+from conftest import composed
 from hydra.errors import ConfigCompositionException, MissingConfigException
 from omegaconf import OmegaConf
 
@@ -30,11 +30,6 @@ GROUPS = {
     "experiment": ["method1", "method2", "method3", "method4", "method5", "paper",
                    "table2", "fig7", "table3", "section7", "robust"],
 }
-
-
-def composed(*overrides: str) -> TrainConfig:
-    with initialize_config_module(config_module="buv.conf", version_base="1.3"):
-        return load_config(compose(config_name="config", overrides=list(overrides)))
 
 
 def test_every_group_has_exactly_the_documented_options():

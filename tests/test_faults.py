@@ -6,43 +6,20 @@ and impossible configs fail before anything runs, each error printed once."""
 
 from __future__ import annotations
 
-import csv
 import random
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
-from conftest import ROOT, TINY, cli_env, metrics_rows, ok, run_train
+from conftest import TINY, logged_frames, metrics_rows, ok, run_train, start_train, wait_for
 
 from buv.training.checkpoint import BEST, LAST, load_checkpoint
 
 # TINY's sizes, a longer budget, pushes on; checkpoints every 64 frames.
 LONG = [*TINY, "total_frames=384", "checkpoint.interval_frames=64", "logger=csv",
         "disturbance=push", "env.disturbance.push.prob=0.3", "eval.pid_baseline=false"]
-
-
-def start_train(*overrides: str) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "buv.train", *overrides], cwd=ROOT, env=cli_env(),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-
-
-def logged_frames(run_dir: Path) -> int:
-    try:
-        with (run_dir / "metrics.csv").open(newline="") as f:
-            return max((int(r["frames"]) for r in csv.DictReader(f) if r.get("frames")), default=0)
-    except (OSError, ValueError, KeyError):
-        return 0
-
-
-def wait_for(cond, proc: subprocess.Popen, timeout: float = 120.0) -> None:
-    t0 = time.monotonic()
-    while not cond():
-        assert proc.poll() is None, proc.communicate()[1][-3000:]
-        assert time.monotonic() - t0 < timeout, "timed out"
-        time.sleep(0.05)
 
 
 @pytest.fixture(scope="module")
@@ -151,7 +128,7 @@ BAD = [  # (override, message): the issue's probes
 
 @pytest.mark.parametrize(("override", "message"), BAD)
 def test_bad_config_is_refused_while_loading(override, message):
-    from test_config import composed
+    from conftest import composed
 
     from buv.validation import ConfigError
 

@@ -4,79 +4,16 @@ train command, the figures and the errors."""
 
 from __future__ import annotations
 
-import csv
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
-from conftest import ROOT, check_png, cli_env
+from conftest import ROOT, check_png, cli_env, synthetic_sweep, wall_rate
 
 from buv.report import ReportConfig, ReportError, build_report, find_runs
 from buv.report.cli import main
 from buv.report.stats import aggregate, km_median, probability_of_improvement
-
-FRAMES = list(range(1000, 10001, 1000))
-# supervision -> per seed: (frames at which eval success first reaches >= 0.9 or None,
-#                           final success, final cumulative reward, final control steps)
-SYNTH = {
-    True: [(3000, 1.0, 10.0, 30.0), (3000, 0.9, 12.0, 32.0), (4000, 1.0, 14.0, float("nan")),
-           (9000, 0.95, 30.0, 40.0)],
-    False: [(6000, 1.0, 5.0, 50.0), (8000, 0.9, 6.0, 52.0), (10000, 1.0, 7.0, 54.0),
-            (None, 0.5, -3.0, float("nan"))],
-}
-
-
-def _wall_rate(seed: int) -> float:
-    return 0.01 + 0.001 * seed  # [s/frame]
-
-
-def write_run(d: Path, seed: int, sup: bool, hit, final_success, final_reward, final_steps,
-              overrides: bool = True) -> None:
-    """A run dir as buv.train writes it: .hydra/{config,overrides}.yaml and a wide metrics.csv
-    with a pid/* row at frame 0, eval/* rows at the eval frames and train/perf rows between."""
-    (d / ".hydra").mkdir(parents=True)
-    cfg = {"seed": seed, "total_frames": 10000, "algo": {"name": "ddpg", "gamma": 0.95},
-           "supervision": {"enabled": sup, "pro0": 1.0 if sup else 0.0},
-           "logger": {"backend": "none"}, "env": {"task": {"max_steps": 200}}}
-    (d / ".hydra" / "config.yaml").write_text(yaml.safe_dump(cfg))
-    if overrides:
-        ov = [f"seed={seed}", f"supervision={'pid' if sup else 'none'}", "total_frames=10000"]
-        (d / ".hydra" / "overrides.yaml").write_text(yaml.safe_dump(ov))
-    cols = ["frames", "pid/success_rate", "pid/control_steps", "pid/cumulative_reward",
-            "eval/success_rate", "eval/reach_rate", "eval/hold_fraction", "eval/control_steps",
-            "eval/cumulative_reward", "train/episode_reward", "perf/wall_time", "perf/frames_per_s"]
-    rows = [{"frames": 0, "pid/success_rate": 1, "pid/control_steps": 25.5,
-             "pid/cumulative_reward": 159.26}]
-    for f in FRAMES:
-        rows.append({"frames": f - 500, "train/episode_reward": -1.0,
-                     "perf/wall_time": (f - 500) * _wall_rate(seed), "perf/frames_per_s": 100})
-        reached = hit is not None and f >= hit
-        last = f == FRAMES[-1]
-        success = final_success if last else (max(final_success, 0.9) if reached else 0.5)
-        rows.append({"frames": f, "eval/success_rate": success, "eval/reach_rate": 1.0,
-                     "eval/hold_fraction": 0.8,
-                     "eval/control_steps": final_steps if last else 40.0,
-                     "eval/cumulative_reward": final_reward if last else 0.0})
-        rows.append({"frames": f, "train/episode_reward": -1.0,
-                     "perf/wall_time": f * _wall_rate(seed), "perf/frames_per_s": 100})
-    with (d / "metrics.csv").open("w", newline="") as fh:
-        w = csv.DictWriter(fh, cols, restval="")
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: ("nan" if isinstance(v, float) and np.isnan(v) else v) for k, v in r.items()})
-
-
-def synthetic_sweep(root: Path, overrides: bool = True) -> Path:
-    job = 0
-    for seed in range(4):
-        for sup in (True, False):
-            write_run(root / str(job), seed, sup, *SYNTH[sup][seed], overrides=overrides)
-            job += 1
-    (root / "multirun.yaml").write_text("hydra: {}\n")
-    return root
 
 
 def test_report_numbers_match_a_hand_computation(tmp_path):
@@ -115,7 +52,7 @@ def test_report_numbers_match_a_hand_computation(tmp_path):
     t_sup, t_no = res["threshold"]["ddpg/pid"], res["threshold"]["ddpg/none"]
     assert t_sup["frames"] == [3000, 3000, 4000, 9000] and all(t_sup["reached"])
     assert t_sup["median"]["value"] == 3000.0  # S(3000) = 2/4: the first time S <= 1/2
-    walls = [f * _wall_rate(s) for s, f in enumerate([3000, 3000, 4000, 9000])]
+    walls = [f * wall_rate(s) for s, f in enumerate([3000, 3000, 4000, 9000])]
     assert t_sup["wall_time"] == pytest.approx(walls)
     assert t_no["frames"] == [6000, 8000, 10000, 10000]  # the censored one at its last evaluation
     assert t_no["reached"] == [True, True, True, False]

@@ -8,8 +8,7 @@ import subprocess
 import sys
 
 import pytest
-from conftest import ROOT, cli_env
-from test_report import synthetic_sweep
+from conftest import ROOT, cli_env, synthetic_sweep
 
 from buv.report import ReportConfig, build_report, figures
 from buv.report.labels import short_label, short_labels

@@ -22,10 +22,9 @@ import numpy as np
 import pytest
 import torch
 import yaml
-from conftest import ROOT, TINY, ok, run_train
+from conftest import ROOT, TINY, logged_frames, ok, run_train, start_train, wait_for
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from test_faults import logged_frames, start_train, wait_for
 
 from buv.training.checkpoint import BEST, LAST, load_checkpoint
 
@@ -442,7 +441,7 @@ def test_export_and_deploy_refuse_missing_garbage_and_non_finite_input(trained, 
 
 # --- finding 5: buv.report ----------------------------------------------------------------------
 def test_report_marks_unfinished_runs_and_keeps_tasks_apart(tmp_path):
-    from test_report import write_run
+    from conftest import write_run
 
     from buv.report import ReportConfig, build_report
 
