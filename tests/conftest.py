@@ -16,6 +16,7 @@ import csv
 import hashlib
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -157,9 +158,17 @@ def sac_run(trained_run) -> Path:
 
 
 # --- a training run driven as a process (the fault and user-input tests) -------------------------
+def _interactive_signals() -> None:
+    """In the child, SIGINT as a terminal leaves it: a test run from a background job (nohup,
+    ``cmd &`` in a script) inherits SIGINT ignored, and Python then keeps ignoring it at start-up,
+    so a Ctrl-C test would time out there and pass only from a terminal."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def start_train(*overrides: str) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "buv.train", *overrides], cwd=ROOT, env=cli_env(),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_interactive_signals)
 
 
 def logged_frames(run_dir: Path) -> int:

@@ -198,10 +198,16 @@ def test_a_ctrl_c_while_the_config_is_composed_takes_effect_after_it():
     AttributeError: ``buv.train`` holds Ctrl-C over the composition and raises it right after."""
     from buv.train import _signals_held
 
-    steps = []
-    with pytest.raises(KeyboardInterrupt):
-        with _signals_held():
-            signal.raise_signal(signal.SIGINT)
-            steps.append("composed")  # not interrupted
-    assert steps == ["composed"]
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # handler restored
+    # Python's Ctrl-C handler, as from a terminal: a suite started from a background job
+    # inherits SIGINT ignored, and raising it would then do nothing
+    found = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        steps = []
+        with pytest.raises(KeyboardInterrupt):
+            with _signals_held():
+                signal.raise_signal(signal.SIGINT)
+                steps.append("composed")  # not interrupted
+        assert steps == ["composed"]
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # handler restored
+    finally:
+        signal.signal(signal.SIGINT, found)
