@@ -7,9 +7,10 @@ mean and the interquartile mean (IQM: the mean of the middle 50%, robust to one 
 each with a 95% stratified bootstrap confidence interval (percentile: at 5 seeds narrower than
 its nominal 95%, and the report says so), the probability of improvement of one
 configuration over another (``P(X > Y)`` for a run of each, ties counting half) and performance
-profiles (the fraction of runs scoring above each tau) -- all with ``rliable`` (Agarwal et al.,
-"Deep Reinforcement Learning at the Edge of the Statistical Precipice", NeurIPS 2021), seeded from
-``buv.seeding`` (the report is deterministic).
+profiles (the fraction of runs scoring above each tau) -- all as ``rliable`` computes them
+(Agarwal et al., "Deep Reinforcement Learning at the Edge of the Statistical Precipice", NeurIPS
+2021; its resampling vectorized in ``buv.report.bootstrap``), seeded from ``buv.seeding`` (the
+report is deterministic).
 
 Frames to a threshold is a time-to-event with censoring: a run that never reached the threshold
 was followed until its last evaluation and is right-censored there, never dropped and never given
@@ -39,11 +40,11 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Callable, Mapping, Sequence
-from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
 
+from buv.report.bootstrap import interval_estimates
 from buv.seeding import RunSeeds
 
 __all__ = ["ALPHA", "Difference", "Estimate", "Median", "aggregate", "difference", "final_score",
@@ -75,28 +76,6 @@ class Estimate:
 
 
 NAN_ESTIMATE = Estimate(math.nan, math.nan, math.nan, 0)
-
-
-@contextmanager
-def _seeded_numpy_global(seed: int, name: str):
-    """rliable 1.2's ``StratifiedBootstrap`` draws its indices from numpy's global RNG (it hands
-    ``random_state`` to arch but calls ``np.random.choice`` itself): seed the global RNG from the
-    named stream for the call, then put its state back."""
-    saved = np.random.get_state()
-    np.random.seed(RunSeeds(seed).seed(name) % 2**32)
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # constant data, all-NaN resamples
-            yield
-    finally:
-        np.random.set_state(saved)
-
-
-def _interval_estimates(scores: Mapping, fn: Callable, reps: int, seed: int, name: str):
-    from rliable import library as rly
-
-    with _seeded_numpy_global(seed, name):
-        return rly.get_interval_estimates(dict(scores), fn, reps=reps)
 
 
 # --- one run ----------------------------------------------------------------------------------------
@@ -131,9 +110,7 @@ def iqm(scores: np.ndarray) -> float:
 def aggregate(scores: Mapping[str, Sequence[float]], reps: int = 5000, seed: int = 0
               ) -> dict[str, dict[str, Estimate]]:
     """Per group: ``{"mean": Estimate, "iqm": Estimate}`` over its runs' finite scores, with 95%
-    stratified bootstrap CIs (rliable)."""
-    from rliable import metrics
-
+    stratified bootstrap CIs (rliable's, ``buv.report.bootstrap``)."""
     finite = {g: np.asarray([v for v in s if v is not None and math.isfinite(v)], float)[:, None]
               for g, s in scores.items()}
     usable = {g: s for g, s in finite.items() if s.shape[0]}
@@ -141,10 +118,13 @@ def aggregate(scores: Mapping[str, Sequence[float]], reps: int = 5000, seed: int
     if not usable:
         return out
 
-    def fn(x):
-        return np.array([metrics.aggregate_mean(x), iqm(x)])
+    def mean_and_iqm(x):  # [reps, runs, 1]: rliable's aggregate_mean and our iqm per resample
+        ranked = np.sort(x.reshape(x.shape[0], -1), axis=1)
+        cut = int(0.25 * ranked.shape[1])
+        return np.stack([x.mean(axis=1).mean(axis=-1),
+                         ranked[:, cut:ranked.shape[1] - cut].mean(axis=1)], axis=-1)
 
-    points, cis = _interval_estimates(usable, fn, reps, seed, "report.aggregate")
+    points, cis = interval_estimates(usable, mean_and_iqm, reps, seed, "report.aggregate")
     for g, s in usable.items():
         n = s.shape[0]
         lo, hi = (cis[g][0], cis[g][1]) if n > 1 else (np.full(2, np.nan), np.full(2, np.nan))
@@ -156,40 +136,51 @@ def aggregate(scores: Mapping[str, Sequence[float]], reps: int = 5000, seed: int
 def probability_of_improvement(x: Sequence[float], y: Sequence[float], reps: int = 5000,
                                seed: int = 0) -> Estimate:
     """``P(X > Y) + P(X = Y) / 2`` for a run X of one group and a run Y of the other (the
-    Mann-Whitney U statistic over ``n_x * n_y``), with a 95% bootstrap CI (rliable)."""
-    from rliable import metrics
-
+    Mann-Whitney U statistic over ``n_x * n_y``, rliable's ``probability_of_improvement``), with a
+    95% bootstrap CI (rliable's, ``buv.report.bootstrap``)."""
     a = np.asarray([v for v in x if math.isfinite(v)], float)[:, None]
     b = np.asarray([v for v in y if math.isfinite(v)], float)[:, None]
     if not (a.shape[0] and b.shape[0]):
         return NAN_ESTIMATE
-    points, cis = _interval_estimates({"pair": (a, b)}, metrics.probability_of_improvement, reps,
-                                      seed, "report.improvement")
+    points, cis = interval_estimates({"pair": (a, b)}, _improvement, reps, seed,
+                                     "report.improvement")
     n = min(a.shape[0], b.shape[0])
     ci = np.asarray(cis["pair"], float).ravel()
     lo, hi = (float(ci[0]), float(ci[1])) if n > 1 else (math.nan, math.nan)
     return Estimate(float(np.asarray(points["pair"]).ravel()[0]), lo, hi, n)
 
 
+def _improvement(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """[reps, n_x, tasks], [reps, n_y, tasks] -> [reps, 1]: the mean over tasks of
+    ``(#(x > y) + #(x = y) / 2) / (n_x n_y)``, which is scipy's Mann-Whitney U over ``n_x n_y``
+    (rliable; the same floats: counts of halves are exact) and 0.5 for equal samples."""
+    gt = (x[:, :, None] > y[:, None]).sum(axis=(1, 2))
+    eq = (x[:, :, None] == y[:, None]).sum(axis=(1, 2))
+    return ((gt + 0.5 * eq) / (x.shape[1] * y.shape[1])).mean(axis=-1, keepdims=True)
+
+
 def performance_profile(scores: Mapping[str, Sequence[float]], taus: np.ndarray, reps: int = 2000,
                         seed: int = 0) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """Per group: (fraction of runs with a score > tau for each of ``taus``, its 95% CI low, high)."""
-    from rliable import library as rly
-
+    """Per group: (fraction of runs with a score > tau for each of ``taus``, its 95% CI low, high):
+    rliable's ``create_performance_profile`` (score distributions, percentile CIs)."""
     finite = {g: np.asarray([v for v in s if math.isfinite(v)], float)[:, None]
               for g, s in scores.items()}
     finite = {g: s for g, s in finite.items() if s.shape[0]}
     if not finite:
         return {}
-    with _seeded_numpy_global(seed, "report.profile"):
-        prof, cis = rly.create_performance_profile(finite, taus, reps=reps)
+    taus = np.asarray(taus, float)
+
+    def above(x):  # [reps, runs, tasks] -> [reps, taus]
+        return (x.reshape(x.shape[0], -1)[:, :, None] > taus).mean(axis=1)
+
+    prof, cis = interval_estimates(finite, above, reps, seed, "report.profile")
     return {g: (np.asarray(prof[g]), np.asarray(cis[g][0]), np.asarray(cis[g][1])) for g in finite}
 
 
 def pointwise_band(ys: np.ndarray, reps: int = 2000, seed: int = 0
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """ys [runs, points] -> the mean over runs at each point (NaNs left out) and its 95% bootstrap
-    band (runs resampled at each point, rliable); a NaN band for fewer than 2 runs."""
+    band (runs resampled at each point, rliable's bootstrap); a NaN band for fewer than 2 runs."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         mean = np.nanmean(ys, axis=0)
@@ -197,10 +188,10 @@ def pointwise_band(ys: np.ndarray, reps: int = 2000, seed: int = 0
         nan = np.full(mean.shape, np.nan)
         return mean, nan, nan
 
-    def fn(x):
-        return np.nanmean(x, axis=0)
+    def mean_over_runs(x):  # [reps, runs, points] -> [reps, points]
+        return np.nanmean(x, axis=1)
 
-    _, cis = _interval_estimates({"curve": ys}, fn, reps, seed, "report.band")
+    _, cis = interval_estimates({"curve": ys}, mean_over_runs, reps, seed, "report.band")
     return mean, np.asarray(cis["curve"][0]), np.asarray(cis["curve"][1])
 
 
@@ -237,13 +228,20 @@ def _km(t: np.ndarray, e: np.ndarray):
     return ecdf(CensoredData(uncensored=t[e], right=t[~e])).sf
 
 
-def _km_point(t: np.ndarray, e: np.ndarray) -> float:
-    """The KM median alone (inf when not reached), for the bootstrap."""
-    if not e.any():
-        return math.inf
-    sf = _km(t, e)
-    v = _first_at_or_below(sf.quantiles, sf.probabilities)
-    return v if math.isfinite(v) else math.inf
+def _km_points(t: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """The KM median of each row of times ``t`` [R, m] (``e``: observed), inf when not reached:
+    ``scipy.stats.ecdf``'s product ``prod (n - d) / n`` over the sorted unique times, in its order
+    (the same floats), for all the bootstrap's resamples at once."""
+    order = np.argsort(t, axis=1, kind="stable")
+    ts, es = np.take_along_axis(t, order, axis=1), np.take_along_axis(e, order, axis=1)
+    m = ts.shape[1]
+    first = np.ones(ts.shape, bool)
+    first[:, 1:] = ts[:, 1:] > ts[:, :-1]  # the first instance of each unique time
+    at_risk = np.arange(m, 0, -1)
+    deaths = ((ts[:, :, None] == ts[:, None, :]) & es[:, None, :]).sum(axis=2)
+    sf = np.cumprod(np.where(first, (at_risk - deaths) / at_risk, 1.0), axis=1)
+    hit = first & (sf <= 0.5 + 1e-12)
+    return np.where(hit.any(axis=1), ts[np.arange(ts.shape[0]), hit.argmax(axis=1)], math.inf)
 
 
 def km_median(times: Sequence[float], observed: Sequence[bool]) -> Median:
@@ -279,12 +277,13 @@ def speedup(without: tuple[Sequence[float], Sequence[bool]], with_: tuple[Sequen
     if not (math.isfinite(ma) and math.isfinite(mb)) or mb == 0:
         return Estimate(math.nan, math.nan, math.nan, n)
     rng = RunSeeds(seed).numpy_generator("report.speedup")
-    ratios = np.empty(reps)
-    for i in range(reps):
-        ia, ib = rng.integers(0, a_t.size, a_t.size), rng.integers(0, b_t.size, b_t.size)
-        ra, rb = _km_point(a_t[ia], a_e[ia]), _km_point(b_t[ib], b_e[ib])
-        ratios[i] = math.nan if math.isinf(ra) and math.isinf(rb) else (
-            math.inf if math.isinf(ra) else 0.0 if math.isinf(rb) else ra / rb)
+    draws = [(rng.integers(0, a_t.size, a_t.size), rng.integers(0, b_t.size, b_t.size))
+             for _ in range(reps)]
+    ia, ib = (np.stack(d) for d in zip(*draws, strict=True))
+    ra, rb = _km_points(a_t[ia], a_e[ia]), _km_points(b_t[ib], b_e[ib])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratios = np.where(np.isinf(ra) & np.isinf(rb), math.nan, np.where(
+            np.isinf(ra), math.inf, np.where(np.isinf(rb), 0.0, ra / rb)))
     ratios = ratios[~np.isnan(ratios)]
     if n < 2 or not ratios.size:
         return Estimate(ma / mb, math.nan, math.nan, n)
