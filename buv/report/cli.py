@@ -45,7 +45,6 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", default=None, help="output dir (default: the sweep dir)")
     a = p.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
-    logging.getLogger("absl").setLevel(logging.WARNING)  # rliable: "Calculating estimates ..." per call
     if (Path(a.sweep_dir) / STUDY_FILE).is_file():
         return _study(Path(a.sweep_dir), Path(a.out) if a.out else None)
     cfg = ReportConfig(threshold=a.threshold, metric=a.metric, last_k=a.last_k,
