@@ -117,6 +117,19 @@ def test_help_is_hydras_text_answered_before_torch_is_imported(script, func, mod
     assert fast.stdout == hydra.stdout and script in fast.stdout.splitlines()[0]
 
 
+@pytest.mark.parametrize("args,code", [(["--help"], 0), (["--last-k", "x", "d"], 2)])
+def test_report_help_and_usage_errors_answer_before_torch_is_imported(args, code):
+    """``buv-report`` builds its command line from buv.report.config alone: the statistics,
+    matplotlib and torch are imported once the arguments parse."""
+    proc = subprocess.run(
+        [sys.executable, "-c", "import sys; sys.modules.update(torch=None, matplotlib=None); "
+         f"sys.argv = ['buv-report', *{args!r}]; import buv.cli; buv.cli.report()"],
+        cwd=ROOT, env=cli_env(), capture_output=True, text=True, timeout=120)
+    assert proc.returncode == code, proc.stderr[-3000:]
+    assert "usage: buv-report" in proc.stdout + proc.stderr
+    assert "ModuleNotFoundError" not in proc.stderr and "ImportError" not in proc.stderr
+
+
 def test_eval_help_lists_what_where_and_what_it_writes_and_no_training_group(bin_dir):
     text = run_script(bin_dir, "buv-eval", "--help").stdout
     for key in ("controller=", "checkpoint=", "scenarios=", "eval=", "gompertz=", "video=true",

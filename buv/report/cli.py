@@ -7,9 +7,7 @@ import logging
 import sys
 from pathlib import Path
 
-from buv.experiments.studies import STUDY_FILE, TABLE_FILE, StudyError, report_study
-from buv.report.figures import FORMATS
-from buv.report.markdown import ReportConfig, build_report
+from buv.report.config import FORMATS, ReportConfig
 from buv.report.runs import ReportError
 
 log = logging.getLogger("buv.report")
@@ -22,9 +20,8 @@ def _prog(module_form: str) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    import torch
-
-    torch.set_num_threads(1)
+    """Parse, then import what the command does (the statistics, the figures, a study's stack
+    and torch with it): ``--help`` and a usage error answer at once."""
     d = ReportConfig()
     p = argparse.ArgumentParser(prog=_prog("python -m buv.report"),
                                 description="Aggregate a training multirun into report.md and figures, or "
@@ -44,6 +41,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--titles", action="store_true", help="descriptive figure titles (off)")
     p.add_argument("--out", default=None, help="output dir (default: the sweep dir)")
     a = p.parse_args(argv)
+    import torch
+
+    from buv.experiments.studies import STUDY_FILE
+    from buv.report.markdown import build_report
+
+    torch.set_num_threads(1)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     if (Path(a.sweep_dir) / STUDY_FILE).is_file():
         return _study(Path(a.sweep_dir), Path(a.out) if a.out else None)
@@ -62,6 +65,8 @@ def main(argv: list[str] | None = None) -> int:
 def _study(study_dir: Path, out: Path | None) -> int:
     """A study dir of ``buv.experiments.table3``/``.gompertz``: its table from episodes.csv alone
     (``buv.experiments.studies.report_study``), written to ``table.md`` (in ``out`` if given)."""
+    from buv.experiments.studies import TABLE_FILE, StudyError, report_study
+
     try:
         table = report_study(study_dir)
     except StudyError as err:

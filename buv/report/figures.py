@@ -19,11 +19,11 @@ from pathlib import Path
 
 import numpy as np
 
+from buv.report.config import FORMATS
 from buv.report.labels import short_labels
 from buv.report.runs import Run
 from buv.report.stats import Estimate, pointwise_band
 
-FORMATS = ("png", "pdf", "svg")
 MARKER_POINTS = 25  # curves with at most this many points get markers
 CURVE_METRICS = (("eval/success_rate", "success rate (validation)"),
                  ("eval/cumulative_reward", "cumulative reward (validation)"),

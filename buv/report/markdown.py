@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from buv.report.figures import FORMATS, plot_curves, plot_final, plot_profiles
-from buv.report.runs import ReportError, Run, find_runs, groups_of, unfinished_note
+from buv.report.config import ReportConfig
+from buv.report.figures import plot_curves, plot_final, plot_profiles
+from buv.report.runs import Run, find_runs, groups_of, unfinished_note
 from buv.report.stats import (
     aggregate,
     difference,
@@ -31,32 +31,6 @@ EVAL_METRICS = (("eval/success_rate", "success rate", "{:.2f}"),
                 ("eval/hold_fraction", "hold fraction", "{:.2f}"))
 
 __all__ = ["EVAL_METRICS", "ReportConfig", "build_report"]
-
-
-@dataclass
-class ReportConfig:
-    """``python -m buv.report`` (every field is a command-line option)."""
-
-    threshold: float = 0.9  # evaluation score to reach for "frames to threshold"
-    metric: str = "eval/success_rate"  # the metrics.csv column of the threshold, the profiles and P(improvement)
-    last_k: int = 3  # a run's final score: the mean of its last k evaluations
-    n_resamples: int = 5000  # bootstrap resamples
-    seed: int = 0  # the bootstrap's seed (buv.seeding streams "report.*"): the report is deterministic
-    out_dir: Path | None = None  # default: the sweep dir
-    format: str = "png"  # figure format: png | pdf | svg
-    titles: bool = False  # descriptive figure titles (off: captions belong to the document)
-    extra: dict = field(default_factory=dict)
-
-    def validate(self) -> None:
-        if self.format not in FORMATS:
-            raise ReportError(f"format={self.format!r} is not allowed: format must be one of "
-                              f"{FORMATS}")
-        if not (isinstance(self.last_k, int) and self.last_k >= 1):
-            raise ReportError(f"last_k={self.last_k!r} is not allowed: last_k must be an integer "
-                              ">= 1")
-        if not (isinstance(self.n_resamples, int) and self.n_resamples >= 10):
-            raise ReportError(f"n_resamples={self.n_resamples!r} is not allowed: n_resamples must "
-                              "be an integer >= 10")
 
 
 def _arm(sup: bool | None) -> str:
