@@ -129,7 +129,7 @@ def test_ddpg_floor_computes_the_learners_td_error():
     torch.testing.assert_close(td_floor, batch["td_error"], rtol=1e-5, atol=1e-6)
 
 
-@pytest.mark.parametrize("algo", ["ddpg", "td3", "sac"])
+@pytest.mark.parametrize("algo", list(ALGORITHMS))
 def test_every_floor_update_moves_the_nets_and_returns_priorities(algo):
     from buv.bench.floor import FLOORS, random_batch
     from buv.bench.train import LOOP_OVERRIDES, train_config

@@ -8,8 +8,12 @@ eager torch, so ``buv``'s update divided by it (``x floor``) says how much its m
 Each floor is the algorithm as its paper states it, on ``buv``'s own ``nn.Module``s: DDPG (one
 critic, target actor and critic); TD3 (twin critics, clipped target-policy smoothing, the actor and
 its target every ``policy_delay`` updates); SAC (TanhNormal actor, twin critics and their targets,
-a tuned temperature with its own Adam). Critic losses are importance-weighted squared TD errors
-(the prioritized replay's weights), and each update returns ``|delta|`` for the priorities.
+a tuned temperature with its own Adam); CrossQ (SAC's actor and temperature, batch-normalised twin
+critics without targets, one joint forward pass over the current and next batches); REDQ (SAC's
+actor and temperature, an ensemble of critics and their targets, the target's min over a random
+subset of them, the actor on the ensemble's mean). Critic losses are importance-weighted squared
+TD errors (the prioritized replay's weights), and each update returns ``|delta|`` for the
+priorities.
 """
 
 from __future__ import annotations
@@ -124,57 +128,123 @@ class TD3Floor:
 _LOG2 = math.log(2.0)
 
 
-class SACFloor:
-    """Haarnoja et al.'s SAC: a TanhNormal actor (``buv``'s biased-softplus scale), twin critics
-    and their targets, the entropy temperature tuned towards ``-|a|``."""
+class _EntropyFloor:
+    """What the maximum-entropy floors share: a TanhNormal actor (``buv``'s biased-softplus scale),
+    ``num_qvalue_nets`` critics, the temperature log(alpha) tuned towards ``-|a|`` with its own
+    Adam."""
 
-    def __init__(self, algo: AlgoConfig, target: TargetUpdateConfig, model: ModelConfig):
+    def __init__(self, algo: AlgoConfig, model: ModelConfig, batch_norm_momentum: float | None = None):
         self.gamma = algo.gamma
         self.actor = actor_trunk(model.obs_dim, model.actor_hidden, 2 * model.action_dim)
         self.critics = nn.ModuleList(
-            FusionCritic(model.obs_dim, model.action_dim, model.critic_embed, model.critic_hidden)
+            FusionCritic(model.obs_dim, model.action_dim, model.critic_embed, model.critic_hidden,
+                         batch_norm_momentum=batch_norm_momentum)
             for _ in range(algo.num_qvalue_nets))
         self.log_alpha = torch.tensor(math.log(algo.alpha_init), requires_grad=True)
         self.target_entropy = (-float(model.action_dim) if algo.target_entropy is None
                                else float(algo.target_entropy))
         self.opt_actor, self.opt_critic = _adam(self.actor, algo.actor_lr), _adam(self.critics, algo.critic_lr)
         self.opt_alpha = _adam([self.log_alpha], algo.alpha_lr)
-        self.t_critic = _Targets(list(self.critics), target.tau, target.fq)
         self.scale_bias = math.log(math.expm1(1.0))  # softplus(0 + bias) = 1
         self.scale_lb = model.scale_lb
 
-    def _sample(self, actor_params, obs) -> tuple[torch.Tensor, torch.Tensor]:
-        out = self.actor(obs) if actor_params is None else functional_call(self.actor, actor_params, (obs,))
-        loc, raw = out.chunk(2, -1)
+    def _sample(self, obs) -> tuple[torch.Tensor, torch.Tensor]:
+        loc, raw = self.actor(obs).chunk(2, -1)
         scale = nn.functional.softplus(raw + self.scale_bias) + self.scale_lb
         u = loc + scale * torch.randn_like(loc)
         logp = (-0.5 * ((u - loc) / scale).pow(2) - scale.log() - 0.5 * math.log(2 * math.pi)
                 - 2 * (_LOG2 - u - nn.functional.softplus(-2 * u))).sum(-1, keepdim=True)
         return torch.tanh(u), logp
 
-    def update(self, obs, action, reward, next_obs, terminated, weight) -> torch.Tensor:
-        alpha = self.log_alpha.detach().exp()
-        with torch.no_grad():
-            a_next, logp_next = self._sample(None, next_obs)
-            q_next = torch.stack([c(next_obs, a_next) for c in self.t_critic.targets]).amin(0)
-            y = reward + self.gamma * (~terminated) * (q_next - alpha * logp_next)
-        qs = torch.stack([c(obs, action) for c in self.critics])
-        loss_critic = (weight * (qs - y).pow(2)).mean(-2).sum()
-        a_pi, logp = self._sample(None, obs)
-        q_pi = torch.stack([functional_call(c, _detached(c), (obs, a_pi)) for c in self.critics])
-        loss_actor = (alpha * logp - q_pi.amin(0)).mean()
+    def _step(self, loss_critic, loss_actor, logp) -> None:
+        """The temperature's loss joins the others; one backward, every Adam stepped."""
         loss_alpha = -(self.log_alpha * (logp.detach() + self.target_entropy)).mean()
         for opt in (self.opt_actor, self.opt_critic, self.opt_alpha):
             opt.zero_grad(set_to_none=True)
         (loss_critic + loss_actor + loss_alpha).backward()
         for opt in (self.opt_critic, self.opt_actor, self.opt_alpha):
             opt.step()
+
+
+class SACFloor(_EntropyFloor):
+    """Haarnoja et al.'s SAC: twin critics and their targets, the actor on the min of the critics,
+    the next state's soft value from the current actor."""
+
+    def __init__(self, algo: AlgoConfig, target: TargetUpdateConfig, model: ModelConfig):
+        super().__init__(algo, model)
+        self.t_critic = _Targets(list(self.critics), target.tau, target.fq)
+
+    def update(self, obs, action, reward, next_obs, terminated, weight) -> torch.Tensor:
+        alpha = self.log_alpha.detach().exp()
+        with torch.no_grad():
+            a_next, logp_next = self._sample(next_obs)
+            q_next = torch.stack([c(next_obs, a_next) for c in self.t_critic.targets]).amin(0)
+            y = reward + self.gamma * (~terminated) * (q_next - alpha * logp_next)
+        qs = torch.stack([c(obs, action) for c in self.critics])
+        loss_critic = (weight * (qs - y).pow(2)).mean(-2).sum()
+        a_pi, logp = self._sample(obs)
+        q_pi = torch.stack([functional_call(c, _detached(c), (obs, a_pi)) for c in self.critics])
+        self._step(loss_critic, (alpha * logp - q_pi.amin(0)).mean(), logp)
+        self.t_critic.tick()
+        return (qs - y).abs().amax(0).detach().squeeze(-1)
+
+
+class CrossQFloor(_EntropyFloor):
+    """Bhatt et al.'s CrossQ: SAC without target networks. The batch-normalised critics see the
+    current and the next state-action batches in one forward pass (one set of batch statistics),
+    the target is that pass's next half with its gradient stopped, and the actor is judged by the
+    critics in eval mode (their running statistics)."""
+
+    def __init__(self, algo: AlgoConfig, target: TargetUpdateConfig, model: ModelConfig):
+        super().__init__(algo, model, batch_norm_momentum=model.batch_norm_momentum)
+
+    def update(self, obs, action, reward, next_obs, terminated, weight) -> torch.Tensor:
+        alpha = self.log_alpha.detach().exp()
+        with torch.no_grad():
+            a_next, logp_next = self._sample(next_obs)
+        joint_obs, joint_action = torch.cat([obs, next_obs]), torch.cat([action, a_next])
+        qs, q_next = torch.stack([c(joint_obs, joint_action) for c in self.critics]).chunk(2, 1)
+        y = (reward + self.gamma * (~terminated) * (q_next.amin(0) - alpha * logp_next)).detach()
+        loss_critic = (weight * (qs - y).pow(2)).mean(-2).sum()
+        a_pi, logp = self._sample(obs)
+        self.critics.eval()
+        q_pi = torch.stack([functional_call(c, _detached(c), (obs, a_pi)) for c in self.critics])
+        self.critics.train()
+        self._step(loss_critic, (alpha * logp - q_pi.amin(0)).mean(), logp)
+        return (qs - y).abs().amax(0).detach().squeeze(-1)
+
+
+class REDQFloor(_EntropyFloor):
+    """Chen et al.'s REDQ: an ensemble of ``num_qvalue_nets`` critics and their targets, each
+    regressed on one target, the min over a random ``sub_sample_len`` of the target critics; the
+    actor on the ensemble's mean. Every term every update (REDQ's update-to-data ratio is the
+    collector's)."""
+
+    def __init__(self, algo: AlgoConfig, target: TargetUpdateConfig, model: ModelConfig):
+        super().__init__(algo, model)
+        self.t_critic = _Targets(list(self.critics), target.tau, target.fq)
+        self.sub_sample_len = algo.sub_sample_len
+        self.log_alpha_range = (math.log(algo.min_alpha), math.log(algo.max_alpha))
+
+    def update(self, obs, action, reward, next_obs, terminated, weight) -> torch.Tensor:
+        alpha = self.log_alpha.detach().clamp(*self.log_alpha_range).exp()
+        with torch.no_grad():
+            a_next, logp_next = self._sample(next_obs)
+            subset = torch.randperm(len(self.critics))[:self.sub_sample_len].tolist()
+            q_next = torch.stack([self.t_critic.targets[i](next_obs, a_next) for i in subset]).amin(0)
+            y = reward + self.gamma * (~terminated) * (q_next - alpha * logp_next)
+        qs = torch.stack([c(obs, action) for c in self.critics])
+        loss_critic = (weight * (qs - y).pow(2)).mean(-2).sum()
+        a_pi, logp = self._sample(obs)
+        q_pi = torch.stack([functional_call(c, _detached(c), (obs, a_pi)) for c in self.critics])
+        self._step(loss_critic, (alpha * logp - q_pi.mean(0)).mean(), logp)
         self.t_critic.tick()
         return (qs - y).abs().amax(0).detach().squeeze(-1)
 
 
 # Keyed by the registry name each floor implements (the class name less "Floor", lower case).
-FLOORS = {cls.__name__.removesuffix("Floor").lower(): cls for cls in (DDPGFloor, TD3Floor, SACFloor)}
+FLOORS = {cls.__name__.removesuffix("Floor").lower(): cls
+          for cls in (DDPGFloor, TD3Floor, SACFloor, CrossQFloor, REDQFloor)}
 
 
 def random_batch(batch_size: int, model: ModelConfig, generator: torch.Generator
@@ -188,4 +258,5 @@ def random_batch(batch_size: int, model: ModelConfig, generator: torch.Generator
             torch.rand(b, 1, generator=generator) < 0.02, torch.rand(b, 1, generator=generator) + 0.5)
 
 
-__all__ = ["DDPGFloor", "FLOORS", "SACFloor", "TD3Floor", "random_batch"]
+__all__ = ["FLOORS", "CrossQFloor", "DDPGFloor", "REDQFloor", "SACFloor", "TD3Floor",
+           "random_batch"]
