@@ -133,7 +133,8 @@ class _EntropyFloor:
     ``num_qvalue_nets`` critics, the temperature log(alpha) tuned towards ``-|a|`` with its own
     Adam."""
 
-    def __init__(self, algo: AlgoConfig, model: ModelConfig, batch_norm_momentum: float | None = None):
+    def __init__(self, algo: AlgoConfig, model: ModelConfig,
+                 batch_norm_momentum: float | None = None):
         self.gamma = algo.gamma
         self.actor = actor_trunk(model.obs_dim, model.actor_hidden, 2 * model.action_dim)
         self.critics = nn.ModuleList(

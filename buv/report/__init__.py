@@ -6,9 +6,10 @@
 
 By job: ``runs`` finds and groups the runs of a sweep, ``stats`` holds the statistics (final
 scores over the last k evaluations, mean and IQM with stratified bootstrap CIs, probability of
-improvement, performance profiles -- rliable's, resampled by ``bootstrap``; Kaplan-Meier medians of the censored frames to a
-threshold -- scipy; the exact permutation tests, permutation intervals, the permutation log-rank
-test and Holm's adjustment behind every verdict), ``figures`` draws, ``markdown`` writes
+improvement, performance profiles -- rliable's, resampled by ``bootstrap``; Kaplan-Meier medians
+of the censored frames to a threshold -- scipy; the exact permutation tests, permutation
+intervals, the permutation log-rank test and Holm's adjustment behind every verdict), ``figures``
+draws, ``markdown`` writes
 ``report.md``, ``cli`` parses the command line, and ``claims`` builds ``docs/results.md``'s claims
 table from all the committed results (``python -m buv.report.claims docs/results``).
 

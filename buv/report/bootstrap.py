@@ -50,7 +50,7 @@ def _resample(arrays: Sequence[np.ndarray], reps: int) -> list[np.ndarray]:
     else:
         per_rep = [[np.random.choice(a.shape[0], a.shape, replace=True) for a in arrays]
                    for _ in range(reps)]
-        draws = [np.stack([rep[i] for rep in per_rep]) for i in range(len(arrays))]
+        draws = [np.stack(d) for d in zip(*per_rep, strict=True)]
     return [np.take_along_axis(np.broadcast_to(a, (reps, *a.shape)), idx, axis=1)
             for a, idx in zip(arrays, draws, strict=True)]
 
@@ -68,7 +68,8 @@ def interval_estimates(scores: Mapping[str, np.ndarray | tuple[np.ndarray, ...]]
     alpha = (1.0 - size) / 2
     with seeded_numpy_global(seed, name):
         for key, value in scores.items():
-            arrays = [np.asarray(a, float) for a in (value if isinstance(value, tuple) else (value,))]
+            arrays = [np.asarray(a, float)
+                      for a in (value if isinstance(value, tuple) else (value,))]
             points[key] = np.asarray(statistic(*(a[None] for a in arrays)))[0]
             results = np.asarray(statistic(*_resample(arrays, reps)), float).reshape(reps, -1)
             intervals[key] = np.stack([

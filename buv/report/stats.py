@@ -101,9 +101,14 @@ def iqm(scores: np.ndarray) -> float:
     """The interquartile mean: the mean of the scores left after cutting ``int(0.25 n)`` from each
     end of the sorted scores -- rliable's ``aggregate_iqm`` (``scipy.stats.trim_mean(scores, 0.25,
     axis=None)``) without scipy's per-call overhead, which made the bootstrap 50x slower."""
-    x = np.sort(np.asarray(scores, float).ravel())
-    cut = int(0.25 * x.size)
-    return float(x[cut:x.size - cut].mean())
+    return float(_iqm_rows(np.asarray(scores, float).reshape(1, -1))[0])
+
+
+def _iqm_rows(x: np.ndarray) -> np.ndarray:
+    """``iqm`` of each row of ``x`` [R, n] at once (the bootstrap's resamples)."""
+    ranked = np.sort(x, axis=1)
+    cut = int(0.25 * ranked.shape[1])
+    return ranked[:, cut:ranked.shape[1] - cut].mean(axis=1)
 
 
 # --- a group of runs ----------------------------------------------------------------------------------
@@ -119,10 +124,8 @@ def aggregate(scores: Mapping[str, Sequence[float]], reps: int = 5000, seed: int
         return out
 
     def mean_and_iqm(x):  # [reps, runs, 1]: rliable's aggregate_mean and our iqm per resample
-        ranked = np.sort(x.reshape(x.shape[0], -1), axis=1)
-        cut = int(0.25 * ranked.shape[1])
-        return np.stack([x.mean(axis=1).mean(axis=-1),
-                         ranked[:, cut:ranked.shape[1] - cut].mean(axis=1)], axis=-1)
+        return np.stack([x.mean(axis=1).mean(axis=-1), _iqm_rows(x.reshape(x.shape[0], -1))],
+                        axis=-1)
 
     points, cis = interval_estimates(usable, mean_and_iqm, reps, seed, "report.aggregate")
     for g, s in usable.items():
