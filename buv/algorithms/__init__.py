@@ -1,23 +1,31 @@
 """The learning algorithms: a registry of actor-critic algorithms over TorchRL's losses
-(``registry``: one module per algorithm), the contract each fills (``base``), the gradient step
-they share (``Learner``) and eq. 19's periodic target updates (``target_update``)."""
+(``registry``: one module per algorithm), the contract each fills (``base``), their config
+(``config``), the gradient step they share (``Learner``) and eq. 19's periodic target updates
+(``target_update``)."""
 
-from buv.algorithms.base import (
+from buv.algorithms.base import Algorithm, LossTerms, OptimizerGroup
+from buv.algorithms.config import (
     LOSS_FUNCTIONS,
-    AlgoConfig,
-    Algorithm,
-    EntropyConfig,
-    LossTerms,
-    OptimizerGroup,
-)
-from buv.algorithms.learner import Learner
-from buv.algorithms.registry import ALGORITHMS, DEFAULT, get_algorithm
-from buv.algorithms.target_update import (
     TARGET_UPDATE_KINDS,
-    PeriodicSoftUpdate,
+    AlgoConfig,
+    EntropyConfig,
     TargetUpdateConfig,
-    make_target_updater,
 )
+from buv.algorithms.registry import ALGORITHMS, DEFAULT, get_algorithm
+
+_LAZY = {"Learner": "buv.algorithms.learner", "PeriodicSoftUpdate": "buv.algorithms.target_update",
+         "make_target_updater": "buv.algorithms.target_update"}
+
+
+def __getattr__(name: str):
+    # each pulls in torch and TorchRL: imported on first use, so that the schema (buv.config)
+    # reads the registry and the configs without them
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'buv.algorithms' has no attribute {name!r}")
+
 
 __all__ = [
     "ALGORITHMS", "DEFAULT", "LOSS_FUNCTIONS", "TARGET_UPDATE_KINDS", "AlgoConfig", "Algorithm",

@@ -12,38 +12,14 @@ delayed actor updates, so the target actor moves every ``FA * policy_delay`` lea
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import Any
 
 import torch
 from torchrl.objectives import LossModule, SoftUpdate
 
 from buv.algorithms.base import ACTOR, CRITIC
-from buv.validation import choice, integer, join, number
-
-TARGET_UPDATE_KINDS = ("periodic", "soft")  # eq. 19 with FA/FQ, or TorchRL's SoftUpdate
-
-
-@dataclass
-class TargetUpdateConfig:
-    """How the target networks follow the trained ones (Hydra: ``target_update.*``).
-
-    ``periodic`` is eq. 19: the target actor is soft-updated every FA updates and the target
-    critic(s) every FQ updates (the paper: "generally FQ < FA", so the critic's evaluation is
-    fresher than the policy it judges). ``soft`` is TorchRL's ``SoftUpdate``, every update
-    (Table I's methods without "target network asynchronous update").
-    """
-
-    kind: str = "periodic"  # one of TARGET_UPDATE_KINDS
-    tau: float = 0.005  # tau, eq. 19: theta' <- tau theta + (1 - tau) theta'
-    fa: int = 2  # FA, eq. 19: target-actor period [actor updates]
-    fq: int = 1  # FQ, eq. 19: target-critic period [critic updates]
-
-    def validate(self, prefix: str = "target_update") -> None:
-        choice(join(prefix, "kind"), self.kind, TARGET_UPDATE_KINDS)
-        number(join(prefix, "tau"), self.tau, 0, 1, lo_open=True, unit="(eq. 19)")
-        for name in ("fa", "fq"):
-            integer(join(prefix, name), getattr(self, name), 1)
+from buv.algorithms.config import TARGET_UPDATE_KINDS, TargetUpdateConfig
+from buv.validation import integer, number
 
 
 def _group(source_name: str) -> str:

@@ -4,6 +4,10 @@ module here plus one YAML in ``buv/conf/algo/``.
 
 ``ALGORITHMS`` maps each name to its entry, in a stable order (``DEFAULT`` first, then
 alphabetical).
+
+A registry module imports its TorchRL loss inside its ``build_loss``: ``buv.config`` reads the
+entries (their names and config dataclasses) to build the schema, and Hydra's composition, its
+errors and its tab completion run without torch.
 """
 
 from __future__ import annotations

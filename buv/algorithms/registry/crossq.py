@@ -10,8 +10,7 @@ critic is ``buv.models``' generic ``batch_norm`` option of ``make_critic``.
 from __future__ import annotations
 
 from dataclasses import dataclass
-
-from torchrl.objectives import CrossQLoss
+from typing import TYPE_CHECKING
 
 from buv.algorithms.base import (
     Algorithm,
@@ -20,6 +19,9 @@ from buv.algorithms.base import (
     entropy_loss_kwargs,
     entropy_terms,
 )
+
+if TYPE_CHECKING:
+    from torchrl.objectives import CrossQLoss
 
 
 @dataclass
@@ -30,6 +32,8 @@ class CrossQConfig(EntropyConfig):
 
 
 def build_loss(cfg: CrossQConfig, actor, critic, action_spec) -> CrossQLoss:
+    from torchrl.objectives import CrossQLoss  # here: buv.config reads the registry without torch
+
     return CrossQLoss(actor, critic, **entropy_loss_kwargs(cfg, action_spec))
 
 

@@ -9,8 +9,7 @@ loss's metadata.
 from __future__ import annotations
 
 from dataclasses import dataclass
-
-from torchrl.objectives import DDPGLoss
+from typing import TYPE_CHECKING
 
 from buv.algorithms.base import (
     ACTOR,
@@ -22,6 +21,9 @@ from buv.algorithms.base import (
     params_of,
 )
 
+if TYPE_CHECKING:
+    from torchrl.objectives import DDPGLoss
+
 
 @dataclass
 class DDPGConfig(AlgoConfig):
@@ -31,6 +33,8 @@ class DDPGConfig(AlgoConfig):
 
 
 def build_loss(cfg: DDPGConfig, actor, critic, action_spec) -> DDPGLoss:
+    from torchrl.objectives import DDPGLoss  # here: buv.config reads the registry without torch
+
     # delay_actor: Algorithm 1 keeps a target actor mu' (line 3) for a_{t+1} in eq. 14.
     return DDPGLoss(actor, critic, loss_function=cfg.loss_function, delay_actor=True,
                     delay_value=True)

@@ -11,8 +11,7 @@ torch's global generator, which ``python -m buv.train`` seeds from the run's see
 from __future__ import annotations
 
 from dataclasses import dataclass
-
-from torchrl.objectives import REDQLoss
+from typing import TYPE_CHECKING
 
 from buv.algorithms.base import (
     ACTOR,
@@ -24,6 +23,9 @@ from buv.algorithms.base import (
     entropy_loss_kwargs,
 )
 from buv.validation import integer, join, number, positive
+
+if TYPE_CHECKING:
+    from torchrl.objectives import REDQLoss
 
 
 @dataclass
@@ -44,6 +46,8 @@ class REDQConfig(EntropyConfig):
 
 
 def build_loss(cfg: REDQConfig, actor, critic, action_spec) -> REDQLoss:
+    from torchrl.objectives import REDQLoss  # here: buv.config reads the registry without torch
+
     loss = REDQLoss(actor, critic, **entropy_loss_kwargs(cfg, action_spec),
                     sub_sample_len=cfg.sub_sample_len, min_alpha=cfg.min_alpha,
                     max_alpha=cfg.max_alpha, delay_qvalue=True)

@@ -5,8 +5,7 @@ to ``td_error`` itself)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
-
-from torchrl.objectives import SACLoss
+from typing import TYPE_CHECKING
 
 from buv.algorithms.base import (
     Algorithm,
@@ -15,6 +14,9 @@ from buv.algorithms.base import (
     entropy_loss_kwargs,
     entropy_terms,
 )
+
+if TYPE_CHECKING:
+    from torchrl.objectives import SACLoss
 
 
 @dataclass
@@ -25,6 +27,8 @@ class SACConfig(EntropyConfig):
 
 
 def build_loss(cfg: SACConfig, actor, critic, action_spec) -> SACLoss:
+    from torchrl.objectives import SACLoss  # here: buv.config reads the registry without torch
+
     return SACLoss(actor, critic, **entropy_loss_kwargs(cfg, action_spec), delay_qvalue=True)
 
 

@@ -10,8 +10,7 @@ critics) from its metadata.
 from __future__ import annotations
 
 from dataclasses import dataclass
-
-from torchrl.objectives import TD3Loss
+from typing import TYPE_CHECKING
 
 from buv.algorithms.base import (
     ACTOR,
@@ -24,6 +23,9 @@ from buv.algorithms.base import (
     params_of,
 )
 from buv.validation import integer, join, number
+
+if TYPE_CHECKING:
+    from torchrl.objectives import TD3Loss
 
 
 @dataclass
@@ -45,6 +47,8 @@ class TD3Config(AlgoConfig):
 
 
 def build_loss(cfg: TD3Config, actor, critic, action_spec) -> TD3Loss:
+    from torchrl.objectives import TD3Loss  # here: buv.config reads the registry without torch
+
     if action_spec is None:
         raise ValueError("TD3 needs the action spec (target-policy smoothing is clamped to it)")
     return TD3Loss(actor, critic, action_spec=loss_action_spec(action_spec),
