@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
-import torch
-
-from buv.sim.camera import in_view
-from buv.sim.frames import world_to_body
-from buv.sim.params import CameraConfig
-from buv.sim.target import TargetConfig
+from buv.sim.params import CameraConfig, TargetConfig
 from buv.validation import ConfigError, check, choice, integer, join, number, positive
+
+if TYPE_CHECKING:  # the configs are read without torch (buv.config); the checks compute with it
+    import torch
 
 START_MODES = ("random", "fixed")
 
@@ -86,6 +85,11 @@ class TaskConfig:
 def sees_target(x, y, heading, camera: CameraConfig) -> torch.Tensor:
     """Whether a vehicle at world ``(x, y)`` [m] with ``heading`` [rad] sees the target at the
     world origin, where every episode's target starts."""
+    import torch
+
+    from buv.sim.camera import in_view
+    from buv.sim.frames import world_to_body
+
     x, y, heading = (torch.as_tensor(v, dtype=torch.float64) for v in (x, y, heading))
     return in_view(torch.stack(world_to_body(-x, -y, heading), -1), camera)
 
@@ -94,6 +98,8 @@ def check_starts_in_view(start: StartConfig, camera: CameraConfig, prefix: str =
     """An episode whose target starts out of the camera's view is lost from its first step (for
     the PID too): refuse fixed starts that cannot see the target, and random-start ranges in
     which no start does (a 41 x 41 x 9 grid over x, y and the heading's spread)."""
+    import torch
+
     view = (f"the camera sees {camera.min_range}-{camera.max_range} m ahead within "
             f"+-{camera.half_angle_deg} deg")
     if start.mode == "fixed":

@@ -1,18 +1,26 @@
 """The behaviour policy of Algorithm 1: actor -> exploration noise (eq. 20) -> PID -> mixer (eq. 18).
 
-``behaviour`` composes it; ``exploration`` (eq. 20) and ``supervision`` (eq. 18) hold the parts.
+``behaviour`` composes it; ``exploration`` (eq. 20) and ``supervision`` (eq. 18) hold the parts,
+``config`` their part of the training schema.
 """
 
-from buv.policy.behaviour import Schedules, make_exploration_policy
-from buv.policy.exploration import (
-    NOISE_KINDS,
-    SCHEDULE_UNITS,
-    DecayingGaussianNoise,
-    ExplorationConfig,
-    ScheduleCounter,
-    exploring,
-)
-from buv.policy.supervision import SupervisionConfig, SupervisionMixer
+from buv.policy.config import NOISE_KINDS, SCHEDULE_UNITS, ExplorationConfig, SupervisionConfig
+
+_LAZY = {"Schedules": "buv.policy.behaviour", "make_exploration_policy": "buv.policy.behaviour",
+         "DecayingGaussianNoise": "buv.policy.exploration",
+         "ScheduleCounter": "buv.policy.exploration", "exploring": "buv.policy.exploration",
+         "SupervisionMixer": "buv.policy.supervision"}
+
+
+def __getattr__(name: str):
+    # the modules pull in torch and TorchRL: imported on first use, so that the schema
+    # (buv.config) reads the configs without them
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'buv.policy' has no attribute {name!r}")
+
 
 __all__ = [
     "NOISE_KINDS", "SCHEDULE_UNITS", "DecayingGaussianNoise", "ExplorationConfig", "Schedules",

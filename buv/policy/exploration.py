@@ -17,7 +17,6 @@ in docs/performance.md ("Training"), not here.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Any
 
 import torch
@@ -26,36 +25,13 @@ from tensordict.nn import TensorDictModuleBase
 from tensordict.utils import NestedKey
 from torchrl.envs.utils import ExplorationType, exploration_type
 
-from buv.validation import choice, join, number
-
-NOISE_KINDS = ("decay", "none")  # eq. 20's decaying Gaussian, or no added noise
-SCHEDULE_UNITS = ("frames", "steps", "episodes")  # what the schedules' t counts (see advance)
+from buv.policy.config import NOISE_KINDS, SCHEDULE_UNITS, ExplorationConfig
 
 
 def exploring() -> bool:
     """Whether random exploration is on: ``ExplorationType.RANDOM`` or no context set (TorchRL's
     rule, as in its ``AdditiveGaussianModule``); deterministic/mode/mean evaluation turns it off."""
     return exploration_type() in (ExplorationType.RANDOM, None)
-
-
-
-
-@dataclass
-class ExplorationConfig:
-    """Eq. 20's exploration noise (Hydra: ``exploration.*``)."""
-
-    kind: str = "decay"  # one of NOISE_KINDS; "none" = no added noise (Table I method 5)
-    c0: float = 0.3  # c_0, eq. 20: initial noise std [action units, fins in [-1, 1]]
-    decay: float = 0.99999  # eq. 20's 0.999: factor per unit of t (0.3 -> 0.1 in ~110k frames)
-    floor: float = 0.1  # eq. 20's 0.01: lower bound on c_t [action units]
-    unit: str = "frames"  # what t counts: "frames" (vehicle steps), "steps" or "episodes"
-
-    def validate(self, prefix: str = "exploration") -> None:
-        choice(join(prefix, "kind"), self.kind, NOISE_KINDS)
-        for name in ("c0", "floor"):
-            number(join(prefix, name), getattr(self, name), lo=0, unit="[action units]")
-        number(join(prefix, "decay"), self.decay, 0, 1, lo_open=True)
-        choice(join(prefix, "unit"), self.unit, SCHEDULE_UNITS)
 
 
 class ScheduleCounter(TensorDictModuleBase):

@@ -25,34 +25,13 @@ of 16 vehicles; at 65k frames PRO_t = 0.017).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import torch
 from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
 
-from buv.policy.exploration import SCHEDULE_UNITS, ScheduleCounter, exploring
-from buv.validation import choice, join, number
-
-
-@dataclass
-class SupervisionConfig:
-    """Eq. 18's PID supervision (Hydra: ``supervision.*``)."""
-
-    enabled: bool = True  # Table I "actor network supervised training"; False: never the PID
-    pro0: float = 1.0  # PRO_0, eq. 18: initial probability of executing the PID's action
-    decay: float = 0.99997  # eq. 18's 0.999: factor per unit of t (half-life ~23k frames)
-    floor: float = 0.01  # eq. 18: PRO_r = max(rand, floor); supervision ends once PRO_t < floor
-    unit: str = "frames"  # what t counts: "frames" (vehicle steps), "steps" (eq. 18's training
-    #                       steps: num_envs frames each) or "episodes"
-    aux_weight: float = 0.0  # ours, not the paper's: weight of ||pi(s) - a_pid||^2 (0 = off)
-
-    def validate(self, prefix: str = "supervision") -> None:
-        for name in ("pro0", "floor"):
-            number(join(prefix, name), getattr(self, name), 0, 1, unit="(a probability)")
-        number(join(prefix, "decay"), self.decay, 0, 1, lo_open=True)
-        choice(join(prefix, "unit"), self.unit, SCHEDULE_UNITS)
-        number(join(prefix, "aux_weight"), self.aux_weight, lo=0)
+from buv.policy.config import SupervisionConfig
+from buv.policy.exploration import ScheduleCounter, exploring
 
 
 class SupervisionMixer(ScheduleCounter):

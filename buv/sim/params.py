@@ -1,4 +1,6 @@
-"""Plant parameters of the two-fin BUV (SI units inside the model).
+"""Plant parameters of the two-fin BUV (SI units inside the model), and how the target moves
+(``TargetConfig``, the settings of ``buv.sim.target.TargetMotion``): the simulator's configs, which
+import no torch (``buv.config`` builds the training schema from them).
 
 The paper publishes no plant model; these defaults are sourced estimates in Fossen's 3-DOF
 maneuvering form. ``docs/model.md`` gives each value's basis and what the simulator measures with
@@ -8,9 +10,10 @@ defaults for Hydra; a test keeps the two equal.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, fields
 
-from buv.validation import check, join, number, positive
+from buv.validation import check, choice, join, number, positive
 
 
 @dataclass
@@ -113,3 +116,41 @@ class SimConfig:
         check(join(prefix, "control_dt"), self.control_dt, abs(ratio - round(ratio)) < 1e-6,
               f"a whole multiple of physics_dt={self.physics_dt} (RK4 substeps per control step)")
         check_rk4_stable(self, prefix, push_force, push_moment)
+
+
+MOTIONS = ("static", "line", "random_walk")  # the motions a target can have; codes 0, 1, 2
+TARGET_KINDS = (*MOTIONS, "mixture")
+
+
+@dataclass
+class TargetConfig:
+    """How the target moves; it always starts at the world origin (the paper's setting)."""
+
+    kind: str = "static"  # static | line | random_walk | mixture (each episode draws one of the three)
+    speed: float = 0.03  # [m/s] line: constant speed; random_walk: initial mean speed
+    speed_min: float | None = None  # [m/s] if set, each episode's speed is uniform in [speed_min, speed]
+    mixture: list[float] = field(default_factory=lambda: [1.0, 1.0, 1.0])  # mixture: weights of static, line, random_walk
+    direction_min_deg: float = -180.0  # [deg] line: heading of travel drawn uniformly in [min, max]
+    direction_max_deg: float = 180.0  # [deg]
+    walk_std: float = 0.02  # [m/s / sqrt(s)] random_walk: velocity diffusion (Ornstein-Uhlenbeck)
+    walk_tau: float = 5.0  # [s] random_walk: velocity mean-reversion time
+    max_speed: float = 0.08  # [m/s] random_walk: speed cap (the vehicle tops out near 0.15 m/s)
+
+    def validate(self, prefix: str = "task.target") -> None:
+        choice(join(prefix, "kind"), self.kind, TARGET_KINDS)
+        positive(join(prefix, "max_speed"), self.max_speed, unit="[m/s]")
+        walks = self.kind == "random_walk" or (self.kind == "mixture" and self.mixture[2:3] != [0])
+        hi = self.max_speed if walks else None
+        number(join(prefix, "speed"), self.speed, lo=0, hi=hi,
+               unit="[m/s]" + (" (max_speed bounds a random walk)" if hi is not None else ""))
+        if self.speed_min is not None:
+            number(join(prefix, "speed_min"), self.speed_min, lo=0, hi=self.speed,
+                   unit="[m/s] (speed bounds it), or null for a constant speed")
+        check(join(prefix, "mixture"), self.mixture, len(self.mixture) == len(MOTIONS)
+              and all(math.isfinite(w) and w >= 0 for w in self.mixture) and sum(self.mixture) > 0,
+              "three finite weights >= 0, not all 0, for static, line, random_walk")
+        number(join(prefix, "direction_max_deg"), self.direction_max_deg, unit="[deg]")
+        number(join(prefix, "direction_min_deg"), self.direction_min_deg,
+               hi=self.direction_max_deg, unit="[deg] (direction_max_deg bounds it)")
+        number(join(prefix, "walk_std"), self.walk_std, lo=0)
+        positive(join(prefix, "walk_tau"), self.walk_tau, unit="[s]")

@@ -1,18 +1,33 @@
 """TensorDict transforms that turn the raw BUV env into the paper's MDP. No algorithms in here."""
 
-from buv.transforms.disturbance import (
-    ControlDisturbance,
+from buv.transforms.config import (
     ControlDisturbanceConfig,
     DisturbanceConfig,
+    ObservationConfig,
     PushConfig,
-    RandomPush,
-    StateDisturbance,
+    RewardConfig,
+    ShapingConfig,
     StateDisturbanceConfig,
 )
-from buv.transforms.metrics import TrackingMetrics
-from buv.transforms.reward import RewardConfig, TrackingReward
-from buv.transforms.shaping import GompertzShaping, ShapingConfig, gompertz, round_half_away
-from buv.transforms.state import ObservationConfig, TrackingState, tracking_state
+
+_LAZY = {"ControlDisturbance": "buv.transforms.disturbance",
+         "RandomPush": "buv.transforms.disturbance",
+         "StateDisturbance": "buv.transforms.disturbance",
+         "TrackingMetrics": "buv.transforms.metrics", "TrackingReward": "buv.transforms.reward",
+         "GompertzShaping": "buv.transforms.shaping", "gompertz": "buv.transforms.shaping",
+         "round_half_away": "buv.transforms.shaping", "TrackingState": "buv.transforms.state",
+         "tracking_state": "buv.transforms.state"}
+
+
+def __getattr__(name: str):
+    # the transforms pull in torch and TorchRL: imported on first use, so that the schema
+    # (buv.config) reads the configs without them
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'buv.transforms' has no attribute {name!r}")
+
 
 __all__ = [
     "ControlDisturbance", "ControlDisturbanceConfig", "DisturbanceConfig", "GompertzShaping",

@@ -9,7 +9,6 @@ red circles of Figs. 8-9).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import torch
 from tensordict import TensorDictBase
@@ -17,79 +16,12 @@ from torchrl.data import Bounded, Composite
 from torchrl.envs import Transform
 
 from buv.transforms._common import EventClock, reset_mask
-from buv.validation import integer, join, number
-
-
-def _validate_event(prefix: str, cfg) -> None:
-    number(join(prefix, "prob"), cfg.prob, 0, 1, unit="(a probability per control step)")
-    integer(join(prefix, "duration"), cfg.duration, 1)
-    number(join(prefix, "episode_prob"), cfg.episode_prob, 0, 1,
-           unit="(the chance that an episode has this disturbance at all)")
-    number(join(prefix, "gain_min"), cfg.gain_min, 0, 1,
-           unit="(each episode's magnitude is uniform in [gain_min, 1] x the configured one)")
-
-
-@dataclass
-class StateDisturbanceConfig:
-    """Gaussian noise on the observed target position (Table III: 50 mm std)."""
-
-    enabled: bool = False
-    prob: float = 0.05  # chance per control step that an event starts
-    duration: int = 4  # [control steps] length of an event; fresh noise every step of it
-    std_mm: float = 50.0  # [mm] std of the noise on x_o and y_o (the paper's 50 mm)
-    episode_prob: float = 1.0  # chance that a (vehicle, episode) has these events at all (training mixes)
-    gain_min: float = 1.0  # each episode's magnitude is uniform in [gain_min, 1] x the configured one
-
-    def validate(self, prefix: str = "disturbance.state") -> None:
-        _validate_event(prefix, self)
-        number(join(prefix, "std_mm"), self.std_mm, lo=0, unit="[mm]")
-
-
-@dataclass
-class ControlDisturbanceConfig:
-    """Gaussian noise on the executed fin frequencies. The paper prints "0.5" with unclear units;
-    we read it as 0.5 in the action's own units (frequencies in [-1, 1])."""
-
-    enabled: bool = False
-    prob: float = 0.05  # chance per control step that an event starts
-    duration: int = 4  # [control steps]
-    std: float = 0.5  # std of the noise added to each fin frequency (then clipped to [-1, 1])
-    episode_prob: float = 1.0  # chance that a (vehicle, episode) has these events at all (training mixes)
-    gain_min: float = 1.0  # each episode's magnitude is uniform in [gain_min, 1] x the configured one
-
-    def validate(self, prefix: str = "disturbance.control") -> None:
-        _validate_event(prefix, self)
-        number(join(prefix, "std"), self.std, lo=0)
-
-
-@dataclass
-class PushConfig:
-    """Random external force and moment impulses on the body, held for ``duration`` steps."""
-
-    enabled: bool = False
-    prob: float = 0.02  # chance per control step that a push starts
-    duration: int = 2  # [control steps] a push lasts duration * control_dt seconds
-    force: float = 1.0  # [N] force magnitude, in a uniformly random body-frame direction
-    moment: float = 0.1  # [N m] yaw moment, uniform in [-moment, moment]
-    episode_prob: float = 1.0  # chance that a (vehicle, episode) has these events at all (training mixes)
-    gain_min: float = 1.0  # each episode's magnitude is uniform in [gain_min, 1] x the configured one
-
-    def validate(self, prefix: str = "disturbance.push") -> None:
-        _validate_event(prefix, self)
-        number(join(prefix, "force"), self.force, lo=0, unit="[N]")
-        number(join(prefix, "moment"), self.moment, lo=0, unit="[N m]")
-
-
-@dataclass
-class DisturbanceConfig:
-    state: StateDisturbanceConfig = field(default_factory=StateDisturbanceConfig)
-    control: ControlDisturbanceConfig = field(default_factory=ControlDisturbanceConfig)
-    push: PushConfig = field(default_factory=PushConfig)
-
-    def validate(self, prefix: str = "disturbance") -> None:
-        self.state.validate(join(prefix, "state"))
-        self.control.validate(join(prefix, "control"))
-        self.push.validate(join(prefix, "push"))
+from buv.transforms.config import (
+    ControlDisturbanceConfig,
+    DisturbanceConfig,  # noqa: F401 -- re-exported from its old home
+    PushConfig,
+    StateDisturbanceConfig,
+)
 
 
 def _flag_spec(spec: Composite, key: str) -> None:

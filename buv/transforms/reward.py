@@ -2,36 +2,14 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import torch
 from tensordict import TensorDictBase
 from torchrl.data import Composite, Unbounded
 from torchrl.envs import Transform
 
-from buv.validation import check, join, number
+from buv.transforms.config import RewardConfig
 
 COMPONENTS = ("reward_bonus", "reward_heading", "reward_position", "reward_energy", "reward_lost")
-
-
-@dataclass
-class RewardConfig:
-    """Weights of eq. 7: r = r0 D - rho1 |dpsi| - rho2 ||dP|| - v^T rho3 v (+ lost penalty)."""
-
-    r0: float = 1.0  # r_0: bonus while the target is within tolerance (eq. 7)
-    rho1: float = 0.5  # rho_1 [1/rad]: weight of the heading error |dpsi|
-    rho2: float = 2.0  # rho_2 [1/m]: weight of the position error ||dP||
-    rho3: list[float] = field(default_factory=lambda: [1.0, 1.0])  # rho_3 = diag(u, r) [SI]: energy regulariser on v = [u, r_z]
-    lost_penalty: float = -50.0  # added once when the target is lost (termination); ~ -1/(1 - gamma) for the default gamma 0.98: losing the target must not pay
-
-    def validate(self, prefix: str = "reward") -> None:
-        number(join(prefix, "r0"), self.r0)
-        for name in ("rho1", "rho2"):
-            number(join(prefix, name), getattr(self, name), lo=0)
-        check(join(prefix, "rho3"), self.rho3,
-              len(self.rho3) == 2 and all(0 <= w < float("inf") for w in self.rho3),
-              "two finite weights >= 0 for u^2 and r^2")
-        number(join(prefix, "lost_penalty"), self.lost_penalty, hi=0)
 
 
 class TrackingReward(Transform):

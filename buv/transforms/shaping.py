@@ -2,27 +2,10 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import torch
 from torchrl.envs import Transform
 
-from buv.validation import join, positive
-
-
-@dataclass
-class ShapingConfig:
-    """Eq. 21: f_hat = sign(f) round(10 k a^(b^|f|)) / 10 for 0.1 <= |f| <= 1, round(10 f) / 10 below."""
-
-    gompertz: bool = False  # apply the shaping to the executed action
-    k: float = 0.0577  # Gompertz asymptote k (eq. 21)
-    a: float = 1.5974  # Gompertz a (eq. 21)
-    b: float = 5.0  # Gompertz b (eq. 21)
-    quantum: float = 0.1  # the fins' frequency precision
-
-    def validate(self, prefix: str = "shaping") -> None:
-        for name in ("k", "a", "b", "quantum"):
-            positive(join(prefix, name), getattr(self, name))
+from buv.transforms.config import ShapingConfig
 
 
 def round_half_away(x: torch.Tensor) -> torch.Tensor:

@@ -8,42 +8,12 @@ relative motion apart; the previous command tells what the lagging fins are doin
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import torch
 from tensordict import TensorDictBase
 from torchrl.data import Composite, Unbounded
 from torchrl.envs import Transform
 
-from buv.validation import check, integer, join
-
-
-@dataclass
-class ObservationConfig:
-    """Scales that bring each state component of eq. 5 to order one (no raw mm into an MLP)."""
-
-    scale: list[float] = field(default_factory=lambda: [0.4, 0.3, 0.8, 0.15, 0.4])  # dx [m], dy [m], dpsi [rad], u [m/s], r [rad/s]
-    previous_action: bool = False  # append the fin command executed last (fin_command [2]) to each frame
-    history: int = 1  # k: the observation stacks the last k frames, newest first (1 = eq. 5's alone)
-
-    def validate(self, prefix: str = "observation") -> None:
-        check(join(prefix, "scale"), self.scale,
-              len(self.scale) == 5 and all(0 < s < float("inf") for s in self.scale),
-              "five finite numbers > 0 for dx, dy, dpsi, u, r")
-        integer(join(prefix, "history"), self.history, 1, 64)
-
-    @property
-    def frame_size(self) -> int:
-        """Entries of one frame: eq. 5's 6, plus the 2 fin commands with ``previous_action``."""
-        return STATE_SIZE + 2 * self.previous_action
-
-    @property
-    def size(self) -> int:
-        """Entries of the observation: ``history`` frames."""
-        return self.frame_size * self.history
-
-
-STATE_SIZE = 6  # |s| of eq. 6: [D, dx, dy, dpsi, u, r]
+from buv.transforms.config import STATE_SIZE, ObservationConfig  # noqa: F401 -- STATE_SIZE re-exported
 
 
 def observation_bounds(cfg: ObservationConfig) -> tuple[torch.Tensor, torch.Tensor]:

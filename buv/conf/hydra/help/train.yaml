@@ -16,7 +16,7 @@ template: |-
   Groups (group=option; the default first):
     algo=${buv.algorithms:}the learner and its hyper-parameters (buv/algorithms/registry/)
     supervision=pid | none | pid_per_step    the PID supervisor mixed in at a decaying rate, eqs. 17-19
-    replay=prioritized | uniform             the replay buffer (buv/replay.py)
+    replay=prioritized | uniform             the replay buffer (buv/replay/)
     exploration=decay | none                 Gaussian action noise, decaying per episode (eq. 20)
     target_update=periodic | soft | asynchronous   target networks: copies every few updates, or Polyak
     task=static | line | random_walk | mixture   the target's motion (-> env.task, buv/sim/target.py)

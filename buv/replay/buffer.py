@@ -16,8 +16,6 @@ discount ``gamma^m`` (``buv.algorithms.base.STEPS_KEY``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import torch
 from tensordict import TensorDictBase
 from torchrl.data import (
@@ -27,34 +25,13 @@ from torchrl.data import (
 )
 from torchrl.data.postprocs import MultiStep
 
-from buv.validation import choice, integer, join, number, positive
+from buv.replay.config import REPLAY_KINDS, ReplayConfig
 
-REPLAY_KINDS = ("prioritized", "uniform")
 PRIORITY_KEY = "td_error"  # eq. 16's e_t, written by buv.algorithms.Learner.update
 # m of an n-step transition, where the losses' TD(0) estimator reads it (the same key as
 # buv.algorithms.base.STEPS_KEY: two layers that import nothing of each other; tests/test_nstep.py)
 STEPS_KEY = ("next", "steps_to_next_obs")
 DONE_KEYS = ("done", "terminated", "truncated")
-
-
-@dataclass
-class ReplayConfig:
-    """The replay buffer (Hydra: ``replay.*``)."""
-
-    kind: str = "prioritized"  # one of REPLAY_KINDS; Table I "prioritized experience replay"
-    size: int = 100_000  # |D| [transitions] (paper: 10,000; the prototype learned with 1e5)
-    alpha: float = 0.6  # PER exponent: P(i) ~ (e_i + eps)^alpha; 0 = uniform (Schaul et al.)
-    beta: float = 0.4  # PER importance-sampling exponent: w_i ~ (N P(i))^-beta; 1 = unbiased
-    eps: float = 1e-6  # PER: added to e_i so that no transition has zero probability
-    n_steps: int = 1  # n of n-step returns stored in D (1 = eq. 14's one-step TD target, the paper's; make train's 3: buv/conf/config.yaml). 1 here so that a config or checkpoint written before n-step returns existed reads as what it trained
-
-    def validate(self, prefix: str = "replay") -> None:
-        choice(join(prefix, "kind"), self.kind, REPLAY_KINDS)
-        integer(join(prefix, "size"), self.size, 1)
-        number(join(prefix, "alpha"), self.alpha, lo=0)
-        number(join(prefix, "beta"), self.beta, 0, 1)
-        positive(join(prefix, "eps"), self.eps)
-        integer(join(prefix, "n_steps"), self.n_steps, 1)
 
 
 class NStepReturns(MultiStep):
