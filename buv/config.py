@@ -10,6 +10,11 @@ The sections of each concern live with the code that uses them and are reused he
 ``model`` from ``buv.models``, ``exploration`` / ``supervision`` from ``buv.policy``, ``replay``
 from ``buv.replay`` and ``pid`` from ``buv.control``. The loop's own sections are below.
 
+Each is read from its package's torch-free module (``buv.<package>.config``, ``buv.sim.params``,
+``buv.envs.task``, the registry), so that this module imports no torch, TensorDict or TorchRL:
+Hydra's composition, its errors and its tab completion answer in about a second
+(``tests/test_architecture.py`` checks it).
+
 Usable without Hydra: ``load_config({"algo": {"name": <a registry name>}, "total_frames": 1000})``.
 """
 
@@ -25,12 +30,13 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from buv.algorithms import ALGORITHMS, DEFAULT, AlgoConfig, TargetUpdateConfig, get_algorithm
-from buv.control import PIDConfig
-from buv.envs import EnvConfig
-from buv.models import ModelConfig
-from buv.policy import ExplorationConfig, SupervisionConfig
-from buv.replay import ReplayConfig
+from buv.algorithms.config import AlgoConfig, TargetUpdateConfig
+from buv.algorithms.registry import ALGORITHMS, DEFAULT, get_algorithm
+from buv.control.config import PIDConfig
+from buv.envs.config import EnvConfig
+from buv.models.config import ModelConfig
+from buv.policy.config import ExplorationConfig, SupervisionConfig
+from buv.replay.config import ReplayConfig
 from buv.validation import ConfigError, check, choice, integer, join, number, positive
 
 DEVICES = re.compile(r"^(cpu|cuda(:\d+)?|mps)$")
