@@ -24,287 +24,46 @@ start-up, a failed write) prints what it left and the command that carries on: `
 there is a ``last.pt``, else the same command into the same dir (a dir without ``last.pt`` holds
 nothing to resume and is reused). A run dir is locked while a run uses it, a sweep dir while a
 sweep does (``buv.training.rundir``).
+
+The loop itself is ``buv.training.loop.train`` (re-exported here). This module imports neither
+torch nor the training stack until the config has been composed and validated: Hydra's tab
+completion (``-sc``), a composition error and a refused value answer in about a second.
 """
 
 from __future__ import annotations
 
 import logging
-import shlex
 import signal
 import sys
-import time
 from collections.abc import Callable
 from contextlib import contextmanager
 from functools import partial
 from pathlib import Path
 
-import numpy as np
-import torch
-
-from buv import evaluation
-from buv.algorithms import Learner, get_algorithm
-from buv.config import ConfigError, TrainConfig, load_config, to_container
-from buv.control import make_pid
-from buv.envs.tracking import NonFiniteStateError
-from buv.policy import make_exploration_policy
-from buv.replay import STEPS_KEY, make_n_step, make_replay_buffer
-from buv.seeding import RunSeeds
-from buv.training.checkpoint import (
-    BEST,
-    LAST,
-    NONFINITE,
-    CheckpointError,
-    load_checkpoint,
-    restore_training_state,
-    resume_state,
-    run_dir_of,
-    save_training_state,
-)
-from buv.training.collect import WarmupPolicy, make_collector, make_train_env
-from buv.training.logging import MetricsCSV, MetricWindow, make_logger, run_name
-from buv.training.machine import check_machine
+from buv.config import ConfigError, load_config, to_container
 from buv.training.rundir import (
     RunDirBusy,
     RunDirLock,
     check_fresh_run_dir,
     check_resume_config,
+    command,
     quote_path,
 )
 
 log = logging.getLogger("buv.train")
 
-# What a transition needs downstream (losses, priorities, the aux term): the rest of the env's
-# keys stay out of the buffer, which keeps sampling and checkpoints small.
-REPLAY_KEYS = ["observation", "action", "supervised", "pid_action",
-               ("next", "observation"), ("next", "reward"), ("next", "done"),
-               ("next", "terminated"), ("next", "truncated")]
+# the loop and what it raises, imported on first use (they pull in torch and the training stack)
+_LAZY = {name: "buv.training.loop" for name in (
+    "EVAL_KEYS", "REPLAY_KEYS", "Interrupted", "TrainingDiverged", "default_name", "eval_metrics",
+    "train")}
 
 
-class Interrupted(Exception):
-    """SIGINT / SIGTERM stopped the run after a final checkpoint."""
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
 
-    def __init__(self, signum: int, message: str):
-        super().__init__(message)
-        self.exit_code = 128 + signum  # the shell's convention: 130 for SIGINT, 143 for SIGTERM
-
-
-class TrainingDiverged(FloatingPointError):
-    """A loss or a parameter became NaN/inf; a diagnostic checkpoint was written."""
-
-
-class _StopRequest:
-    """SIGINT/SIGTERM set ``signum``; the loop stops after the batch in hand, saving last.pt. A
-    second signal while stopping aborts at once (the default behaviour)."""
-
-    def __init__(self):
-        self.signum: int | None = None
-        self._old = {}
-
-    def _handle(self, signum, frame):
-        if self.signum is not None:
-            signal.signal(signum, signal.SIG_DFL)
-            raise KeyboardInterrupt
-        self.signum = signum
-
-    def __enter__(self):
-        for s in (signal.SIGINT, signal.SIGTERM):
-            try:
-                self._old[s] = signal.signal(s, self._handle)
-            except ValueError:  # not the main thread (a launcher's worker): leave signals alone
-                pass
-        return self
-
-    def __exit__(self, *exc):
-        for s, h in self._old.items():
-            signal.signal(s, h)
-
-
-def train(cfg: TrainConfig, run_dir: str | Path, checkpoint: dict | None = None,
-          on_start: Callable[[], None] | None = None) -> dict[str, float]:
-    """Run Algorithm 1 as ``cfg`` says, writing into ``run_dir``; returns the last evaluation.
-    ``checkpoint`` (``load_checkpoint``'s result) continues that run exactly. ``on_start`` is
-    called once everything is built and restored, before the first write into ``run_dir``."""
-    torch.set_num_threads(cfg.num_threads)
-    seeds = RunSeeds(cfg.seed)
-    torch.manual_seed(seeds.seed("torch"))  # network initialisation, SAC's and TD3's sampling
-    np.random.seed(seeds.seed("numpy") % 2**32)  # for any library path that still reads it
-    run_dir = Path(run_dir)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    validate = partial(evaluation.run, env_cfg=evaluation.random_starts(cfg.env),  # best.pt's set
-                       num_episodes=cfg.eval.validation_starts, seed=seeds.seed("validation"),
-                       hold_min=cfg.eval.hold_min, device=cfg.device)
-    pid = make_pid(cfg.pid, cfg.env.sim, cfg.env.task) if cfg.needs_pid else None
-    env = make_train_env(cfg.num_envs, cfg.env, pid, cfg.device, seed=cfg.seed)
-    algorithm = get_algorithm(cfg.algo.name)
-    actor = algorithm.make_actor(cfg.model, env.action_spec, cfg.device)
-    critic = algorithm.make_critic(cfg.model, cfg.device)
-    policy, schedules = make_exploration_policy(actor, cfg.exploration, cfg.supervision, pid,
-                                                seed=cfg.seed)
-    behaviour = WarmupPolicy(policy, cfg.init_policy,
-                             generator=seeds.torch_generator("warmup", cfg.device))
-    learner = Learner(cfg.algo, cfg.target_update, actor, critic, env.action_spec,
-                      aux_weight=cfg.supervision.aux_weight, total_updates=cfg.total_updates)
-    rb = make_replay_buffer(cfg.replay, cfg.algo.batch_size, cfg.device,
-                            generator=seeds.torch_generator("replay", cfg.device))
-    collector = make_collector(env, behaviour, cfg.collector.frames_per_batch, -1, cfg.device)
-    n_step = make_n_step(cfg.replay.n_steps, cfg.algo.gamma)
-    window = MetricWindow()
-    pid_eval = None
-    if cfg.eval.enabled and cfg.eval.pid_baseline:  # the PID on the same validation set
-        baseline = make_pid(cfg.pid, cfg.env.sim, cfg.env.task, out_key="action")
-        pid_eval = validate(baseline, transforms=[baseline.make_primer()])[1]
-    counters = {"frames": 0, "episodes": 0, "wall_time": 0.0, "best_score": None,
-                "run_name": run_name(default_name(cfg), to_container(cfg), run_dir)}
-    if checkpoint is not None:  # last: building the above drew random numbers
-        counters.update(restore_training_state(checkpoint, learner=learner, schedules=schedules,
-                                               rb=rb, env=env, collector=collector,
-                                               window=window, warmup=behaviour))
-    if checkpoint is not None and cfg.eval.enabled and counters["best_score"] is not None \
-            and not (run_dir / "checkpoints" / BEST).is_file():
-        log.warning("resume: %s is missing: the best score so far is forgotten and the next "
-                    "evaluation writes a new best.pt", run_dir / "checkpoints" / BEST)
-        counters["best_score"] = None
-    if on_start is not None:
-        on_start()
-    if checkpoint is not None:
-        dropped = MetricsCSV(run_dir / "metrics.csv").truncate_after(counters["frames"])
-        log.info("resumed from %s at %d frames%s", checkpoint["path"], counters["frames"],
-                 f" (dropped {dropped} metrics.csv rows logged after it)" if dropped else "")
-    logger = make_logger(cfg.logger, run_dir, counters["run_name"], to_container(cfg),
-                         cfg.total_frames, counters["frames"])
-    if pid_eval is not None:
-        if checkpoint is None:
-            logger.log(eval_metrics(pid_eval, "pid/"), step=0)
-        log.info("PID baseline (validation set): %s",
-                 evaluation.summary_line(evaluation.summarize(pid_eval)))
-
-    def save(name: str, **extra):
-        return save_training_state(
-            run_dir / "checkpoints" / name, actor=actor, learner=learner, schedules=schedules,
-            counters=counters, algo=cfg.algo.name, config=to_container(cfg), **extra)
-
-    def save_last():
-        return save(LAST, eval=metrics, resume=resume_state(
-            rb=rb, env=env, collector=collector, window=window, warmup=behaviour))
-
-    frames, metrics = counters["frames"], {}
-    next_eval, next_ckpt, next_log = (_next(frames, k) for k in (
-        cfg.eval.interval_frames, cfg.checkpoint.interval_frames, cfg.logger.interval_frames))
-    start, saved_at = time.perf_counter() - counters["wall_time"], time.monotonic()
-    behaviour.active = frames < cfg.collector.init_frames
-    try:
-        with _StopRequest() as stop:
-            for batch in (collector if frames < cfg.total_frames else ()):  # Algorithm 1, 6-15
-                frames += batch.numel()
-                stored = batch.select(*REPLAY_KEYS, strict=False)
-                if n_step is not None:  # (s_t, a_t, n-step reward, s_{t+m}, m)
-                    stored = n_step(stored).select(*REPLAY_KEYS, STEPS_KEY, strict=False)
-                rb.extend(stored.reshape(-1))                                   # D <- D u {(s,a,r,s')}
-                window.add_batch(batch, cfg.eval.hold_min)
-                if frames > cfg.collector.init_frames and len(rb) >= cfg.algo.batch_size:
-                    for _ in range(cfg.updates_per_batch):                      # lines 16-29
-                        sample = rb.sample()                                    # T transitions (eq. 16)
-                        out = learner.update(sample)                            # eqs. 13-15, 19
-                        window.add_update(out, sample)
-                        rb.update_tensordict_priority(sample)                   # e_t <- |delta_t| (PER)
-                    bad = _non_finite(learner, out)  # one host sync per batch
-                    if bad:
-                        counters.update(frames=frames, wall_time=time.perf_counter() - start)
-                        path = save(NONFINITE, sample=sample.to_dict())
-                        raise TrainingDiverged(
-                            f"training diverged at {frames} frames (update {learner.num_updates}): "
-                            f"{', '.join(bad)} became NaN/inf; a diagnostic checkpoint with the "
-                            f"last batch is in {path}. Lower algo.actor_lr / algo.critic_lr, set "
-                            "algo.max_grad_norm, or check the reward scale (env.reward.*)")
-                episodes = batch["next", "done"].sum()
-                schedules.advance(batch.numel(), episodes, batch.numel() // cfg.num_envs)  # eqs. 18, 20
-                behaviour.active = frames < cfg.collector.init_frames
-                counters.update(frames=frames, episodes=counters["episodes"] + int(episodes),
-                                wall_time=time.perf_counter() - start)
-                done = frames >= cfg.total_frames
-                if cfg.eval.enabled and (frames >= next_eval or done):         # the deterministic policy
-                    val = validate(actor)[1]
-                    metrics = eval_metrics(val, "eval/", baseline=pid_eval)
-                    logger.log(metrics, step=frames)
-                    log.info("eval @ %d frames (%.0f s): %s", frames, counters["wall_time"],
-                             evaluation.summary_line(evaluation.summarize(val)))
-                    score = list(evaluation.selection_score(val))  # model selection: validation set
-                    if counters["best_score"] is None or score > list(counters["best_score"]):
-                        counters["best_score"] = score
-                        save(BEST, eval=metrics)
-                    next_eval = _next(frames, cfg.eval.interval_frames)
-                if frames >= next_log or done:
-                    logger.log(window.flush(schedules, counters, learner.num_updates), step=frames)
-                    next_log = _next(frames, cfg.logger.interval_frames)
-                due = (frames >= next_ckpt or done or stop.signum is not None
-                       or time.monotonic() - saved_at >= cfg.checkpoint.interval_seconds)
-                if cfg.checkpoint.enabled and due:
-                    save_last()
-                    saved_at = time.monotonic()
-                    next_ckpt = _next(frames, cfg.checkpoint.interval_frames)
-                logger.progress(frames, **window.postfix)
-                if stop.signum is not None:
-                    name = signal.Signals(stop.signum).name
-                    where = (f"saved {run_dir / 'checkpoints' / LAST}; continue with: "
-                             f"{command(f'resume={quote_path(run_dir)}')}" if cfg.checkpoint.enabled else
-                             "nothing saved (checkpoint.enabled=false)")
-                    raise Interrupted(stop.signum, f"interrupted by {name} at {frames} frames: "
-                                                   f"{where}")
-                if done:
-                    break
-    finally:
-        collector.shutdown()
-        logger.close()
-    log.info("done: %d frames, %d updates in %.0f s; last eval success %s", frames,
-             learner.num_updates, counters["wall_time"], metrics.get("eval/success_rate", "-"))
-    return metrics
-
-
-# --- helpers of the loop ---------------------------------------------------------------------------
-EVAL_KEYS = ("success_rate", "success_low", "success_high", "reach_rate", "hold_fraction",
-             "control_steps", "control_steps_max", "lost_episodes", "cumulative_reward",
-             "err_mean_mm", "episodes")
-
-
-def eval_metrics(episodes: dict, prefix: str, baseline: dict | None = None) -> dict[str, float]:
-    """The logged figures of one evaluation (``buv.evaluation.summarize``; control steps over the
-    reached episodes), with ``beats_pid_rate`` when the PID's episodes on the same set are given."""
-    s = evaluation.summarize(episodes)
-    out = {prefix + k: float(s[k]) for k in EVAL_KEYS}
-    if baseline is not None:
-        out[prefix + "beats_pid_rate"] = float(evaluation.beats(episodes, baseline).float().mean())
-    return out
-
-
-def _next(frames: int, interval: int) -> int:
-    return (frames // interval + 1) * interval
-
-
-def _non_finite(learner: Learner, metrics) -> list[str]:
-    """Names of the infinite losses (of the last update) and of the non-finite parameters: one
-    stacked check, one host sync. A NaN loss is not flagged by itself (a term not run yet, e.g.
-    a delayed actor's, reads NaN by design); a real one reaches the parameters in that update."""
-    losses = [(k, v) for k, v in metrics.items() if str(k).startswith("loss")]
-    params = list(learner.loss_module.named_parameters())
-    flags = torch.stack([~torch.isinf(v).any() for _, v in losses]
-                        + [torch.isfinite(p).all() for _, p in params])
-    if bool(flags.all()):
-        return []
-    names = [k for k, _ in losses] + [f"parameter {k}" for k, _ in params]
-    return [n for n, ok in zip(names, flags.tolist(), strict=True) if not ok][:6]
-
-
-def default_name(cfg: TrainConfig) -> str:
-    if cfg.logger.name:
-        return cfg.logger.name
-    sup = "pid" if cfg.supervision.enabled else "nosup"
-    return f"{cfg.algo.name}-{sup}-{cfg.env.task.target.kind}-s{cfg.seed}"
-
-
-# --- entry point ---------------------------------------------------------------------------------
-def command(*overrides: str) -> str:
-    """The shell command that runs ``python -m buv.train`` with ``overrides`` (quoted for sh)."""
-    return shlex.join(["python", "-m", "buv.train", *overrides])
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'buv.train' has no attribute {name!r}")
 
 
 def _override_value(arg: str) -> str:
@@ -326,6 +85,8 @@ def _resume_argv(argv: list[str]) -> list[str]:
     res = [a for a in argv if a.startswith("resume=")]
     if not res:
         return argv
+    from buv.training.checkpoint import LAST, load_checkpoint, run_dir_of
+
     value = _override_value(res[-1])
     if "-m" in argv or "--multirun" in argv:
         raise ConfigError(f"resume={value!r} is not allowed with -m/--multirun: a sweep's jobs "
@@ -423,6 +184,14 @@ def run(cfg, run_dir: Path, on_start: Callable[[], None] | None = None) -> dict[
     against what it needs), then train; ``on_start`` runs when the run is known to start."""
     with _signals_held():
         config = load_config(cfg)
+    # the config is valid: torch and the training stack from here on, torch's threads first
+    import torch
+
+    from buv.training.checkpoint import CheckpointError, load_checkpoint
+    from buv.training.loop import train
+    from buv.training.machine import check_machine
+
+    torch.set_num_threads(config.num_threads)
     check_machine(config)
     with RunDirLock(run_dir):
         checkpoint, reused = None, False
@@ -474,6 +243,8 @@ def _raise_signalled(signum, frame):
 
 def _state_of(run_dir: Path, overrides: list[str]) -> str:
     """What a run that ended early left in ``run_dir``, and the command that carries on."""
+    from buv.training.checkpoint import LAST
+
     if (run_dir / "checkpoints" / LAST).is_file():
         return (f"its last checkpoint, {run_dir / 'checkpoints' / LAST}, is intact; continue with: "
                 f"{command(f'resume={quote_path(run_dir)}')}")
@@ -492,9 +263,6 @@ def _hydra_main():
     def main(cfg: DictConfig) -> float:
         global _job_started
         _job_started = True
-        n = cfg.get("num_threads", 1)
-        if isinstance(n, int) and n >= 1:  # else load_config refuses it, naming the key
-            torch.set_num_threads(n)
         hc = HydraConfig.get()
         run_dir = Path(hc.runtime.output_dir)
         overrides = [o for o in hc.overrides.task if not o.startswith("resume=")]
@@ -507,19 +275,27 @@ def _hydra_main():
             old_term = None
         try:
             result = run(cfg, run_dir, on_start=write)
-        except (ConfigError, CheckpointError, RunDirBusy) as err:
+        except ConfigError as err:  # the config refused: before torch is imported
             _fail(f"error: {err}", 2, to_log=False)
-        except (TrainingDiverged, NonFiniteStateError) as err:
-            _fail(f"error: {err}", 1)
-        except Interrupted as stop:
-            _fail(str(stop), stop.exit_code)
         except KeyboardInterrupt as err:  # a second Ctrl-C, or one during start-up
             signum = getattr(err, "signum", signal.SIGINT)
             _fail(f"interrupted by {signal.Signals(signum).name} before a checkpoint could be "
                   f"saved: {_state_of(run_dir, overrides)}", 128 + signum)
-        except OSError as err:  # a full disk, a file-size limit, a dir made read-only
-            _fail(f"error: writing the run failed: {err}. Once that is fixed: "
-                  f"{_state_of(run_dir, overrides)}", 1)
+        except Exception as err:  # the run's own errors, from the stack run() imported
+            from buv.envs.tracking import NonFiniteStateError
+            from buv.training.checkpoint import CheckpointError
+            from buv.training.loop import Interrupted, TrainingDiverged
+
+            if isinstance(err, (CheckpointError, RunDirBusy)):
+                _fail(f"error: {err}", 2, to_log=False)
+            if isinstance(err, (TrainingDiverged, NonFiniteStateError)):
+                _fail(f"error: {err}", 1)
+            if isinstance(err, Interrupted):
+                _fail(str(err), err.exit_code)
+            if isinstance(err, OSError):  # a full disk, a file-size limit, a dir made read-only
+                _fail(f"error: writing the run failed: {err}. Once that is fixed: "
+                      f"{_state_of(run_dir, overrides)}", 1)
+            raise
         finally:
             if old_term is not None:
                 signal.signal(signal.SIGTERM, old_term)
@@ -534,9 +310,14 @@ def cli() -> None:
     to start, not by Hydra up front (``hydra.output_subdir=null``)."""
     try:
         sys.argv = [sys.argv[0], *_resume_argv(sys.argv[1:])]
-    except (ConfigError, CheckpointError) as err:
-        print(f"error: {err}", file=sys.stderr, flush=True)
-        raise SystemExit(2) from None
+    except ConfigError as err:
+        _fail(f"error: {err}", 2, to_log=False)
+    except Exception as err:
+        from buv.training.checkpoint import CheckpointError  # what a refused resume raises
+
+        if not isinstance(err, CheckpointError):
+            raise
+        _fail(f"error: {err}", 2, to_log=False)
     flags = ("-sc", "--shell-completion", "-h", "--help", "--hydra-help", "-i", "--info")
     if not any(a in flags for a in sys.argv[1:]) and not any(
             a.startswith("hydra.output_subdir=") for a in sys.argv[1:]):

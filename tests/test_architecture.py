@@ -37,11 +37,12 @@ FLOOR = {
     "config": {"conf"},  # the help template's resolver (buv.conf.algorithms_column)
     "conf": set(),
     "training": set(),  # the training run's parts: collection, logging, checkpoints, run dirs
+    "training.loop": {"config", "training"},  # Algorithm 1 over the parts (buv.train runs it)
     "load": {"config", "training"},  # a trained policy back from a run dir or .pt
     "experiments": {"load"},  # scenarios, controllers, outputs, studies, plots, video, tune_pid
     "report": set(),  # a sweep's runs, their statistics, figures and report.md
     # the runs: python -m buv.train, buv.eval, buv-export
-    "train": {"config", "training"},
+    "train": {"config", "training", "training.loop"},
     "eval": {"experiments"},
     "export": {"config", "load"},
     "api": {"conf", "config", "load", "train"},  # buv.compose_config, buv.train_policy

@@ -9,7 +9,7 @@ import torch
 from tensordict import TensorDict
 
 import buv
-import buv.train
+import buv.training.loop
 from buv.algorithms import ALGORITHMS, Learner, TargetUpdateConfig, get_algorithm
 from buv.config import ConfigError, load_config
 from buv.replay import STEPS_KEY, NStepReturns, make_n_step
@@ -107,8 +107,8 @@ def test_every_algorithm_discounts_the_bootstrap_by_gamma_to_the_m(algo, monkeyp
 
 def test_training_with_n_steps_stores_n_step_transitions(tmp_path, monkeypatch):
     buffers = []
-    make = buv.train.make_replay_buffer
-    monkeypatch.setattr(buv.train, "make_replay_buffer",
+    make = buv.training.loop.make_replay_buffer
+    monkeypatch.setattr(buv.training.loop, "make_replay_buffer",
                         lambda *a, **k: buffers.append(make(*a, **k)) or buffers[-1])
     cfg = load_config({
         "num_envs": 4, "total_frames": 256, "replay": {"n_steps": 3, "size": 512},
@@ -117,7 +117,7 @@ def test_training_with_n_steps_stores_n_step_transitions(tmp_path, monkeypatch):
         "eval": {"interval_frames": 256, "pid_baseline": False},
         "logger": {"backend": "none", "progress_bar": False}, "checkpoint": {"enabled": False},
         "env": {"task": {"max_steps": 10}}})
-    buv.train.train(cfg, tmp_path / "run")
+    buv.training.loop.train(cfg, tmp_path / "run")
     stored = buffers[0][:]
     assert len(buffers[0]) == 256
     steps = stored[STEPS_KEY].flatten()

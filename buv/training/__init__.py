@@ -1,2 +1,2 @@
-"""The training loop's parts: collection, logging, checkpoints, evaluation (``buv.train`` wires
-them into Algorithm 1)."""
+"""The training loop's parts: collection, logging, checkpoints, evaluation, and the loop that wires
+them into Algorithm 1 (``loop``; ``buv.train`` runs it)."""

@@ -95,6 +95,11 @@ def check_fresh_run_dir(run_dir: str | os.PathLike) -> bool:
     return (run_dir / "metrics.csv").exists()
 
 
+def command(*overrides: str) -> str:
+    """The shell command that runs ``python -m buv.train`` with ``overrides`` (quoted for sh)."""
+    return shlex.join(["python", "-m", "buv.train", *overrides])
+
+
 def quote_path(path: str | os.PathLike) -> str:
     """``path`` as a Hydra override value: quoted when Hydra's grammar would split or read it
     (spaces, brackets, commas), so ``resume=<this>`` reaches the config as ``path``. (A path with
