@@ -4,6 +4,8 @@ and no algorithm named outside the algorithm registry."""
 from __future__ import annotations
 
 import ast
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -184,6 +186,23 @@ def test_the_floor_check_catches_a_back_import(tmp_path, module, source):
     src = tmp_path / "_probe.py"
     src.write_text(source)
     assert _floor_violations(src, module)
+
+
+def test_the_schema_and_the_train_command_import_no_torch():
+    """``buv.config`` (the schema Hydra composes, completes and reports errors from) and the
+    module ``python -m buv.train`` runs import no torch, TensorDict or TorchRL: each section comes
+    from its package's torch-free config module (``buv.<package>.config``), the packages'
+    ``__init__`` import the rest on first use, and buv.train imports the loop once the config
+    is valid."""
+    heavy = ("torch", "tensordict", "torchrl")
+    code = ("import sys, buv.config, buv.train; "
+            f"print(' '.join(m for m in {heavy!r} if m in sys.modules))")
+    proc = subprocess.run([sys.executable, "-c", code], cwd=BUV.parent, capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert proc.stdout.split() == [], (
+        f"importing buv.config / buv.train imports {proc.stdout.split()}: find the module with "
+        "python -X importtime -c 'import buv.config' and make that import lazy")
 
 
 def _string_constants(tree: ast.AST) -> list[tuple[int, str]]:
