@@ -241,6 +241,26 @@ def _raise_signalled(signum, frame):
     raise _Signalled(signum)
 
 
+def _interrupt_behind(err: BaseException) -> KeyboardInterrupt | None:
+    """The KeyboardInterrupt ``err`` was raised while handling, if any. A second Ctrl-C raises
+    KeyboardInterrupt wherever the loop is, and tensordict's ``to_module`` context (TorchRL's
+    target-value pass runs inside one) handles only ``Exception`` on the way out: a
+    KeyboardInterrupt there leaves as "RuntimeError: Converting a tensordict to boolean value"."""
+    seen: set[int] = set()
+    while err is not None and id(err) not in seen:
+        if isinstance(err, KeyboardInterrupt):
+            return err
+        seen.add(id(err))
+        err = err.__context__
+    return None
+
+
+def _interrupted(err: KeyboardInterrupt, run_dir: Path, overrides: list[str]):
+    signum = getattr(err, "signum", signal.SIGINT)
+    _fail(f"interrupted by {signal.Signals(signum).name} before a checkpoint could be saved: "
+          f"{_state_of(run_dir, overrides)}", 128 + signum)
+
+
 def _state_of(run_dir: Path, overrides: list[str]) -> str:
     """What a run that ended early left in ``run_dir``, and the command that carries on."""
     from buv.training.checkpoint import LAST
@@ -278,9 +298,7 @@ def _hydra_main():
         except ConfigError as err:  # the config refused: before torch is imported
             _fail(f"error: {err}", 2, to_log=False)
         except KeyboardInterrupt as err:  # a second Ctrl-C, or one during start-up
-            signum = getattr(err, "signum", signal.SIGINT)
-            _fail(f"interrupted by {signal.Signals(signum).name} before a checkpoint could be "
-                  f"saved: {_state_of(run_dir, overrides)}", 128 + signum)
+            _interrupted(err, run_dir, overrides)
         except Exception as err:  # the run's own errors, from the stack run() imported
             from buv.envs.tracking import NonFiniteStateError
             from buv.training.checkpoint import CheckpointError
@@ -295,6 +313,8 @@ def _hydra_main():
             if isinstance(err, OSError):  # a full disk, a file-size limit, a dir made read-only
                 _fail(f"error: writing the run failed: {err}. Once that is fixed: "
                       f"{_state_of(run_dir, overrides)}", 1)
+            if (interrupt := _interrupt_behind(err)) is not None:  # a library's clean-up
+                _interrupted(interrupt, run_dir, overrides)  # turned a Ctrl-C into this error
             raise
         finally:
             if old_term is not None:

@@ -12,6 +12,7 @@ They are read-only: a test that changes a run's files copies it first (``copy_ru
 
 from __future__ import annotations
 
+import atexit
 import csv
 import hashlib
 import os
@@ -19,6 +20,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -26,6 +28,7 @@ import numpy as np
 import pytest
 import torch
 import yaml
+from forkserver import ForkServer
 
 torch.set_num_threads(1)
 
@@ -59,10 +62,57 @@ def cli_env(**extra: str) -> dict[str, str]:
     return env
 
 
+# --- the real command line, through the fork server (tests/forkserver.py) -----------------------
+_FORK: dict[str, ForkServer] = {}
+
+
+def _fork_server(env: dict[str, str]) -> ForkServer | None:
+    """This test process's fork server, or None where ``env`` needs a fresh interpreter: another
+    ``PYTHONPATH`` (a test that hides or replaces a library) or ``BUV_TEST_FORK=0``."""
+    base = cli_env()
+    if os.environ.get("BUV_TEST_FORK", "1") == "0" or env.get("PYTHONPATH") != base["PYTHONPATH"]:
+        return None
+    if "server" not in _FORK:
+        _FORK["server"] = ForkServer(base, Path(tempfile.mkdtemp(prefix="buv-fork-")))
+        atexit.register(_FORK["server"].close)
+    return _FORK["server"]
+
+
+def popen_m(module: str, *args: str, env: dict[str, str] | None = None, cwd: Path = ROOT,
+            sigint_default: bool = False):
+    """``python -m module *args`` started with piped text stdout/stderr: a ``subprocess.Popen``
+    or, through the fork server, an object with the same ``pid``, ``poll``, ``wait``,
+    ``communicate``, ``send_signal``, ``kill``, ``returncode``, ``stdout`` and ``stderr``.
+    ``sigint_default``: SIGINT as a terminal leaves it, whatever this process inherited (a test
+    run from a background job inherits SIGINT ignored, and a Ctrl-C test would then time out)."""
+    env = cli_env() if env is None else env
+    server = _fork_server(env)
+    if server is not None:
+        return server.popen(module, list(args), cwd=cwd, env=env,
+                            sigint_ignored=False if sigint_default else None)
+    return subprocess.Popen([sys.executable, "-m", module, *args], cwd=cwd, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_interactive_signals if sigint_default else None)
+
+
+def run_m(module: str, *args: str, env: dict[str, str] | None = None, cwd: Path = ROOT,
+          timeout: float = 300) -> subprocess.CompletedProcess:
+    """``python -m module *args`` to its end, output captured (``subprocess.run``'s result; not
+    checked: see ``ok``); killed and ``subprocess.TimeoutExpired`` after ``timeout`` seconds."""
+    proc = popen_m(module, *args, env=env, cwd=cwd)
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+        raise
+    return subprocess.CompletedProcess([sys.executable, "-m", module, *args], proc.returncode,
+                                       out, err)
+
+
 def run_train(*overrides: str, timeout: int = 180, cwd: Path = ROOT) -> subprocess.CompletedProcess:
     """``python -m buv.train <overrides>`` as a user runs it (not checked: see ``ok``)."""
-    return subprocess.run([sys.executable, "-m", "buv.train", *overrides], cwd=cwd, env=cli_env(),
-                          capture_output=True, text=True, timeout=timeout)
+    return run_m("buv.train", *overrides, cwd=cwd, timeout=timeout)
 
 
 def ok(proc: subprocess.CompletedProcess) -> subprocess.CompletedProcess:
@@ -165,10 +215,8 @@ def _interactive_signals() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
-def start_train(*overrides: str) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "buv.train", *overrides], cwd=ROOT, env=cli_env(),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=_interactive_signals)
+def start_train(*overrides: str):
+    return popen_m("buv.train", *overrides, sigint_default=True)
 
 
 def logged_frames(run_dir: Path) -> int:

@@ -1,11 +1,10 @@
 """``python -m buv.bench env|train|solve`` end to end on tiny budgets (figures are not asserted:
 no timed tests), the plain-torch floors, and the solve table's censoring."""
 
-import subprocess
-import sys
 
 import pytest
 import torch
+from conftest import ok, run_m
 
 from buv.algorithms import ALGORITHMS
 from buv.bench import main
@@ -17,9 +16,7 @@ def _table(out: str) -> list[list[str]]:
 
 
 def test_bench_env_prints_the_table_with_ratios():
-    out = subprocess.run(
-        [sys.executable, "-m", "buv.bench", "env", "--sizes", "1", "8", "--compile", "--budget", "400"],
-        capture_output=True, text=True, timeout=300, check=True).stdout
+    out = ok(run_m("buv.bench", "env", "--sizes", "1", "8", "--compile", "--budget", "400")).stdout
     table = _table(out)
     assert table[0][:2] == ["backend", "N"]
     rows = table[2:]

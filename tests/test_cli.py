@@ -13,7 +13,7 @@ from importlib import metadata
 from pathlib import Path
 
 import pytest
-from conftest import cli_env
+from conftest import cli_env, run_m
 
 import buv.conf
 from buv.algorithms import ALGORITHMS
@@ -111,8 +111,7 @@ def test_help_is_hydras_text_answered_before_torch_is_imported(script, func, mod
          f"buv.cli.{func}(); sys.exit(3 if 'torch' in sys.modules else 0)"],
         cwd=ROOT, env=cli_env(), capture_output=True, text=True, timeout=120)
     assert fast.returncode == 0, ("torch was imported" if fast.returncode == 3 else fast.stderr)
-    hydra = subprocess.run([sys.executable, "-m", module, "--help"], cwd=ROOT, env=cli_env(),
-                           capture_output=True, text=True, timeout=120)
+    hydra = run_m(module, "--help", timeout=120)
     assert hydra.returncode == 0, hydra.stderr[-3000:]
     assert fast.stdout == hydra.stdout and script in fast.stdout.splitlines()[0]
 

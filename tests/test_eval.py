@@ -6,13 +6,11 @@ from __future__ import annotations
 import csv
 import json
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 import torch
-from conftest import ROOT, check_png, cli_env
+from conftest import check_png, run_m
 
 from buv import evaluation
 from buv.control import PIDConfig
@@ -307,8 +305,7 @@ def test_missing_checkpoint_is_a_clear_error(tmp_path):
 # --- the CLI ---------------------------------------------------------------------------------------
 def test_cli_default_run_and_error(tmp_path):
     out = tmp_path / "run"
-    proc = subprocess.run([sys.executable, "-m", "buv.eval", f"hydra.run.dir={out}"], cwd=ROOT,
-                          env=cli_env(), capture_output=True, text=True, timeout=300)
+    proc = run_m("buv.eval", f"hydra.run.dir={out}")
     assert proc.returncode == 0, proc.stderr[-3000:]
     data = json.loads((out / "metrics.json").read_text())
     assert list(data["conditions"]) == ["static"]
@@ -318,14 +315,10 @@ def test_cli_default_run_and_error(tmp_path):
     assert data["wall_time_s"] < 60
     for p in out.glob("*.png"):
         check_png(p)
-    proc = subprocess.run([sys.executable, "-m", "buv.eval", f"hydra.run.dir={tmp_path / 'bad'}",
-                           "scenarios=[static,nope]"], cwd=ROOT, env=cli_env(), capture_output=True,
-                          text=True, timeout=300)
+    proc = run_m("buv.eval", f"hydra.run.dir={tmp_path / 'bad'}", "scenarios=[static,nope]")
     assert proc.returncode != 0
     assert "unknown scenario 'nope'" in proc.stderr and "random_walk" in proc.stderr
-    proc = subprocess.run([sys.executable, "-m", "buv.eval", f"hydra.run.dir={tmp_path / 'bad2'}",
-                           "pid.p_r=-1"], cwd=ROOT, env=cli_env(), capture_output=True, text=True,
-                          timeout=300)
+    proc = run_m("buv.eval", f"hydra.run.dir={tmp_path / 'bad2'}", "pid.p_r=-1")
     assert proc.returncode != 0 and "Traceback" not in proc.stderr
     assert "eval error: pid.p_r=-1.0 is not allowed: pid.p_r must be" in proc.stderr
 

@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 import pytest
+import torch
 from conftest import TINY, logged_frames, metrics_rows, ok, run_train, start_train, wait_for
 
 from buv.training.checkpoint import BEST, LAST, load_checkpoint
@@ -211,3 +212,21 @@ def test_a_ctrl_c_while_the_config_is_composed_takes_effect_after_it():
         assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # handler restored
     finally:
         signal.signal(signal.SIGINT, found)
+
+
+def test_a_ctrl_c_inside_a_to_module_context_is_still_a_ctrl_c():
+    """A second Ctrl-C raises KeyboardInterrupt wherever the update is; inside tensordict's
+    ``to_module`` context (TorchRL's target-value pass) it leaves as a RuntimeError about a
+    tensordict's truth value, which ``buv.train`` must still report as the interrupt (exit 130,
+    no traceback), not as a crash."""
+    from tensordict import TensorDict
+
+    from buv.train import _interrupt_behind
+
+    net = torch.nn.Linear(2, 2)
+    params = TensorDict.from_module(net).clone()
+    with pytest.raises(BaseException) as caught:
+        with params.to_module(net, preserve_module_state=False):
+            raise KeyboardInterrupt
+    assert isinstance(_interrupt_behind(caught.value), KeyboardInterrupt)
+    assert _interrupt_behind(RuntimeError("unrelated")) is None

@@ -5,12 +5,11 @@ from __future__ import annotations
 
 import importlib.util
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 import yaml
-from conftest import cli_env
+from conftest import cli_env, run_m
 from hydra import compose, initialize_config_module
 
 import buv.config  # noqa: F401  (registers the schema Hydra composes against)
@@ -24,11 +23,9 @@ TINY = ["num_envs=4", "total_frames=64", "collector.frames_per_batch=32", "colle
         "logger.progress_bar=false"]
 
 
-def sweep(*overrides: str, cwd: Path = ROOT, python: str = sys.executable,
-          timeout: int = 300) -> subprocess.CompletedProcess:
-    proc = subprocess.run([python, "-m", "buv.train", "-m", *overrides, *TINY], cwd=cwd,
-                          env=cli_env(HYDRA_FULL_ERROR="1"),
-                          capture_output=True, text=True, timeout=timeout)
+def sweep(*overrides: str, cwd: Path = ROOT, timeout: int = 300) -> subprocess.CompletedProcess:
+    proc = run_m("buv.train", "-m", *overrides, *TINY, cwd=cwd, env=cli_env(HYDRA_FULL_ERROR="1"),
+                 timeout=timeout)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-6000:]
     return proc
 

@@ -7,14 +7,13 @@ from __future__ import annotations
 
 import importlib.util
 import math
-import os
-import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
+from conftest import run_m
 from torchrl.envs.utils import check_env_specs
 
 import buv
@@ -215,10 +214,7 @@ TINY = ["num_envs=4", "total_frames=128", "collector.frames_per_batch=64",
 def robust_run(tmp_path_factory) -> Path:
     """A tiny run of ``experiment=robust`` (mixture, mixed disturbances, 3 frames + command)."""
     run_dir = tmp_path_factory.mktemp("robust") / "run"
-    env = {**os.environ, "PYTHONPATH": str(ROOT), "OMP_NUM_THREADS": "1"}
-    proc = subprocess.run([sys.executable, "-m", "buv.train", "experiment=robust", *TINY,
-                           f"hydra.run.dir={run_dir}"], cwd=ROOT, env=env, capture_output=True,
-                          text=True, timeout=600)
+    proc = run_m("buv.train", "experiment=robust", *TINY, f"hydra.run.dir={run_dir}", timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
     return run_dir
 

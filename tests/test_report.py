@@ -4,12 +4,9 @@ train command, the figures and the errors."""
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import numpy as np
 import pytest
-from conftest import ROOT, check_png, cli_env, synthetic_sweep, wall_rate
+from conftest import check_png, run_m, synthetic_sweep, wall_rate
 
 from buv.report import ReportConfig, ReportError, build_report, find_runs
 from buv.report.cli import main
@@ -160,9 +157,7 @@ def test_bad_sweep_dirs(tmp_path, capsys):
 
 def test_report_on_a_real_sweep(tiny_sweep, tmp_path):
     sweep = tiny_sweep
-    proc = subprocess.run([sys.executable, "-m", "buv.report", str(sweep), "--out", str(tmp_path),
-                           "--resamples", "500"], cwd=ROOT, env=cli_env(), capture_output=True,
-                          text=True, timeout=300)
+    proc = run_m("buv.report", str(sweep), "--out", str(tmp_path), "--resamples", "500")
     assert proc.returncode == 0, proc.stderr[-3000:]
     md = (tmp_path / "report.md").read_text()
     assert "| supervision=pid | 2 |" in md and "| supervision=none | 2 |" in md

@@ -4,13 +4,12 @@ written as MP4 (imageio-ffmpeg) or, without it, a GIF."""
 from __future__ import annotations
 
 import json
-import subprocess
 import sys
 
 import numpy as np
 import pytest
 import torch
-from conftest import ROOT, cli_env, ok, tiny_run_overrides
+from conftest import ok, run_m, tiny_run_overrides
 
 import buv
 from buv.envs.factory import env_config
@@ -70,10 +69,9 @@ def test_buv_eval_video_writes_one_mp4_per_scenario_policy_and_pid_side_by_side(
                                                                                 tmp_path):
     pytest.importorskip("imageio_ffmpeg")
     run = trained_run(*tiny_run_overrides("ddpg", "none"))  # an end-to-end test's run, shared
-    ok(subprocess.run([sys.executable, "-m", "buv.eval", f"checkpoint={run}", "controller=both",
-                       "scenarios=[static,line]", "video=true", "plots=false", "episodes=1",
-                       "max_steps=12", "test_starts=0", f"hydra.run.dir={tmp_path / 'eval'}"],
-                      cwd=ROOT, env=cli_env(), capture_output=True, text=True, timeout=600))
+    ok(run_m("buv.eval", f"checkpoint={run}", "controller=both", "scenarios=[static,line]",
+             "video=true", "plots=false", "episodes=1", "max_steps=12", "test_starts=0",
+             f"hydra.run.dir={tmp_path / 'eval'}", timeout=600))
     videos = sorted((tmp_path / "eval").glob("video_*.mp4"))
     assert [v.name for v in videos] == ["video_line.mp4", "video_static.mp4"]
     for v in videos:
