@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+import pickle
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -51,6 +53,12 @@ def env_config(cfg: EnvConfig | Mapping | DictConfig | None = None, **overrides)
     """An ``EnvConfig`` from defaults, an optional base config and overrides given as nested
     dicts (``task={"max_steps": 100}``) or dotted keys (``**{"task.max_steps": 100}``, or
     ``task__max_steps=100``). Unknown keys and wrong types fail here, naming the key."""
+    # OmegaConf's structured merge is most of a short run's start-up and a run asks for the same
+    # config several times (the training, validation and test envs): a checked config is kept by
+    # its value (pickled: every field, its type and its full contents), each caller gets a copy
+    key = _value_key(cfg, overrides)
+    if key is not None and key in _CHECKED:
+        return copy.deepcopy(_CHECKED[key])
     schema = OmegaConf.structured(EnvConfig)
     parts = [schema]
     if cfg is not None:
@@ -63,7 +71,23 @@ def env_config(cfg: EnvConfig | Mapping | DictConfig | None = None, **overrides)
         raise ConfigError(f"invalid env config: {err}") from err
     out: EnvConfig = OmegaConf.to_object(merged)
     out.validate()
+    if key is not None:
+        if len(_CHECKED) >= 64:
+            _CHECKED.pop(next(iter(_CHECKED)))
+        _CHECKED[key] = copy.deepcopy(out)
     return out
+
+
+_CHECKED: dict[bytes, EnvConfig] = {}
+
+
+def _value_key(cfg, overrides: dict) -> bytes | None:
+    if isinstance(cfg, DictConfig):
+        return None
+    try:
+        return pickle.dumps((cfg, overrides))
+    except Exception:  # a value pickle cannot hold: checked each time
+        return None
 
 
 def _stream(seed: int | None, name: str) -> int | None:

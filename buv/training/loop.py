@@ -116,8 +116,9 @@ def train(cfg: TrainConfig, run_dir: str | Path, checkpoint: dict | None = None,
     if cfg.eval.enabled and cfg.eval.pid_baseline:  # the PID on the same validation set
         baseline = make_pid(cfg.pid, cfg.env.sim, cfg.env.task, out_key="action")
         pid_eval = validate(baseline, transforms=[baseline.make_primer()])[1]
+    config = to_container(cfg)  # the run's config as saved, logged and named (once: it is slow)
     counters = {"frames": 0, "episodes": 0, "wall_time": 0.0, "best_score": None,
-                "run_name": run_name(default_name(cfg), to_container(cfg), run_dir)}
+                "run_name": run_name(default_name(cfg), config, run_dir)}
     if checkpoint is not None:  # last: building the above drew random numbers
         counters.update(restore_training_state(checkpoint, learner=learner, schedules=schedules,
                                                rb=rb, env=env, collector=collector,
@@ -133,7 +134,7 @@ def train(cfg: TrainConfig, run_dir: str | Path, checkpoint: dict | None = None,
         dropped = MetricsCSV(run_dir / "metrics.csv").truncate_after(counters["frames"])
         log.info("resumed from %s at %d frames%s", checkpoint["path"], counters["frames"],
                  f" (dropped {dropped} metrics.csv rows logged after it)" if dropped else "")
-    logger = make_logger(cfg.logger, run_dir, counters["run_name"], to_container(cfg),
+    logger = make_logger(cfg.logger, run_dir, counters["run_name"], config,
                          cfg.total_frames, counters["frames"])
     if pid_eval is not None:
         if checkpoint is None:
@@ -144,7 +145,7 @@ def train(cfg: TrainConfig, run_dir: str | Path, checkpoint: dict | None = None,
     def save(name: str, **extra):
         return save_training_state(
             run_dir / "checkpoints" / name, actor=actor, learner=learner, schedules=schedules,
-            counters=counters, algo=cfg.algo.name, config=to_container(cfg), **extra)
+            counters=counters, algo=cfg.algo.name, config=config, **extra)
 
     def save_last():
         return save(LAST, eval=metrics, resume=resume_state(
