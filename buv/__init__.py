@@ -14,18 +14,15 @@ if "buv/Tracking-v0" not in _gym.registry:
     _gym.register(id="buv/Tracking-v0", entry_point="buv.envs.gym_env:BUVTrackingGymEnv",
                   vector_entry_point="buv.envs.gym_vector:BUVTrackingVectorEnv")
 
+from buv.lazy import lazy_names
+
 _LAZY = {"EnvConfig": "buv.envs", "make_env": "buv.envs", "load_policy": "buv.load",
          "train_policy": "buv.api", "compose_config": "buv.api"}
 
 
-def __getattr__(name: str):
-    # each pulls in torch and the stack: imported on first use, so that importing a light
-    # submodule (buv.cli answering --help, buv.conf) does not pay for it
-    if name in _LAZY:
-        import importlib
-
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    raise AttributeError(f"module 'buv' has no attribute {name!r}")
+# each pulls in torch and the stack: imported on first use, so that importing a light
+# submodule (buv.cli answering --help, buv.conf) does not pay for it
+__getattr__ = lazy_names(__name__, _LAZY)
 
 
 __all__ = ["EnvConfig", "compose_config", "load_policy", "make_env", "train_policy"]

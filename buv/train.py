@@ -41,6 +41,7 @@ from functools import partial
 from pathlib import Path
 
 from buv.config import ConfigError, load_config, to_container
+from buv.lazy import lazy_names
 from buv.training.rundir import (
     RunDirBusy,
     RunDirLock,
@@ -58,12 +59,7 @@ _LAZY = {name: "buv.training.loop" for name in (
     "train")}
 
 
-def __getattr__(name: str):
-    if name in _LAZY:
-        import importlib
-
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    raise AttributeError(f"module 'buv.train' has no attribute {name!r}")
+__getattr__ = lazy_names(__name__, _LAZY)
 
 
 def _override_value(arg: str) -> str:

@@ -13,7 +13,7 @@ import pytest
 from buv.algorithms import ALGORITHMS
 
 BUV = Path(__file__).resolve().parents[1] / "buv"
-FOUNDATION = {"seeding", "validation"}  # import nothing from buv; anyone may import them
+FOUNDATION = {"lazy", "seeding", "validation"}  # import nothing from buv; anyone may import them
 # A lower layer and the packages it may import (besides itself and FOUNDATION).
 ALLOWED = {
     "sim": set(),

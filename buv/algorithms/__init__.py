@@ -12,19 +12,15 @@ from buv.algorithms.config import (
     TargetUpdateConfig,
 )
 from buv.algorithms.registry import ALGORITHMS, DEFAULT, get_algorithm
+from buv.lazy import lazy_names
 
 _LAZY = {"Learner": "buv.algorithms.learner", "PeriodicSoftUpdate": "buv.algorithms.target_update",
          "make_target_updater": "buv.algorithms.target_update"}
 
 
-def __getattr__(name: str):
-    # each pulls in torch and TorchRL: imported on first use, so that the schema (buv.config)
-    # reads the registry and the configs without them
-    if name in _LAZY:
-        import importlib
-
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    raise AttributeError(f"module 'buv.algorithms' has no attribute {name!r}")
+# each pulls in torch and TorchRL: imported on first use, so that the schema (buv.config)
+# reads the registry and the configs without them
+__getattr__ = lazy_names(__name__, _LAZY)
 
 
 __all__ = [

@@ -2,19 +2,15 @@
 
 from buv.envs.config import EnvConfig
 from buv.envs.task import PAPER_STARTS_MM, StartConfig, TaskConfig
+from buv.lazy import lazy_names
 
 _LAZY = {"env_config": "buv.envs.factory", "make_env": "buv.envs.factory",
          "mdp_transforms": "buv.envs.factory", "BUVTrackingEnv": "buv.envs.tracking"}
 
 
-def __getattr__(name: str):
-    # the envs pull in torch and TorchRL: imported on first use, so that the schema
-    # (buv.config) reads the configs without them
-    if name in _LAZY:
-        import importlib
-
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    raise AttributeError(f"module 'buv.envs' has no attribute {name!r}")
+# the envs pull in torch and TorchRL: imported on first use, so that the schema
+# (buv.config) reads the configs without them
+__getattr__ = lazy_names(__name__, _LAZY)
 
 
 __all__ = [

@@ -1,5 +1,6 @@
 """The actor and critic networks of Fig. 4 and their TorchRL wrappers."""
 
+from buv.lazy import lazy_names
 from buv.models.config import ModelConfig
 
 _LAZY = {"make_actor": "buv.models.factory", "make_critic": "buv.models.factory",
@@ -7,14 +8,9 @@ _LAZY = {"make_actor": "buv.models.factory", "make_critic": "buv.models.factory"
          "actor_trunk": "buv.models.networks", "deterministic_actor_net": "buv.models.networks"}
 
 
-def __getattr__(name: str):
-    # the networks pull in torch and TorchRL: imported on first use, so that the schema
-    # (buv.config) reads ModelConfig without them
-    if name in _LAZY:
-        import importlib
-
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    raise AttributeError(f"module 'buv.models' has no attribute {name!r}")
+# the networks pull in torch and TorchRL: imported on first use, so that the schema
+# (buv.config) reads ModelConfig without them
+__getattr__ = lazy_names(__name__, _LAZY)
 
 
 __all__ = [

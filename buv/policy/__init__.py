@@ -4,6 +4,7 @@
 ``config`` their part of the training schema.
 """
 
+from buv.lazy import lazy_names
 from buv.policy.config import NOISE_KINDS, SCHEDULE_UNITS, ExplorationConfig, SupervisionConfig
 
 _LAZY = {"Schedules": "buv.policy.behaviour", "make_exploration_policy": "buv.policy.behaviour",
@@ -12,14 +13,9 @@ _LAZY = {"Schedules": "buv.policy.behaviour", "make_exploration_policy": "buv.po
          "SupervisionMixer": "buv.policy.supervision"}
 
 
-def __getattr__(name: str):
-    # the modules pull in torch and TorchRL: imported on first use, so that the schema
-    # (buv.config) reads the configs without them
-    if name in _LAZY:
-        import importlib
-
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    raise AttributeError(f"module 'buv.policy' has no attribute {name!r}")
+# the modules pull in torch and TorchRL: imported on first use, so that the schema
+# (buv.config) reads the configs without them
+__getattr__ = lazy_names(__name__, _LAZY)
 
 
 __all__ = [

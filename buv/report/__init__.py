@@ -18,18 +18,15 @@ A study dir (``study.json``: ``python -m buv.experiments.table3`` / ``.gompertz`
 (``buv.experiments.studies.report_study``).
 """
 
+from buv.lazy import lazy_names
+
 _LAZY = {"ReportConfig": "buv.report.config", "build_report": "buv.report.markdown",
          "ReportError": "buv.report.runs", "Run": "buv.report.runs", "find_runs": "buv.report.runs"}
 
 
-def __getattr__(name: str):
-    # build_report pulls in the statistics, matplotlib and torch: imported on first use, so that
-    # the command line (python -m buv.report --help) is built without them
-    if name in _LAZY:
-        import importlib
-
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    raise AttributeError(f"module 'buv.report' has no attribute {name!r}")
+# build_report pulls in the statistics, matplotlib and torch: imported on first use, so that
+# the command line (python -m buv.report --help) is built without them
+__getattr__ = lazy_names(__name__, _LAZY)
 
 
 __all__ = ["ReportConfig", "ReportError", "Run", "build_report", "find_runs"]

@@ -1,5 +1,6 @@
 """The BUV simulator: batched planar plant, target motion and camera. No RL in here."""
 
+from buv.lazy import lazy_names
 from buv.sim.params import (
     TARGET_KINDS,
     CameraConfig,
@@ -13,14 +14,9 @@ _LAZY = {"BUVSimulator": "buv.sim.simulator", "TargetMotion": "buv.sim.target",
          "in_view": "buv.sim.camera"}
 
 
-def __getattr__(name: str):
-    # the simulator pulls in torch: imported on first use, so that the schema (buv.config)
-    # reads the configs without it
-    if name in _LAZY:
-        import importlib
-
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    raise AttributeError(f"module 'buv.sim' has no attribute {name!r}")
+# the simulator pulls in torch: imported on first use, so that the schema (buv.config)
+# reads the configs without it
+__getattr__ = lazy_names(__name__, _LAZY)
 
 
 __all__ = [

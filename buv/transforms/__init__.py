@@ -1,5 +1,6 @@
 """TensorDict transforms that turn the raw BUV env into the paper's MDP. No algorithms in here."""
 
+from buv.lazy import lazy_names
 from buv.transforms.config import (
     ControlDisturbanceConfig,
     DisturbanceConfig,
@@ -19,14 +20,9 @@ _LAZY = {"ControlDisturbance": "buv.transforms.disturbance",
          "tracking_state": "buv.transforms.state"}
 
 
-def __getattr__(name: str):
-    # the transforms pull in torch and TorchRL: imported on first use, so that the schema
-    # (buv.config) reads the configs without them
-    if name in _LAZY:
-        import importlib
-
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    raise AttributeError(f"module 'buv.transforms' has no attribute {name!r}")
+# the transforms pull in torch and TorchRL: imported on first use, so that the schema
+# (buv.config) reads the configs without them
+__getattr__ = lazy_names(__name__, _LAZY)
 
 
 __all__ = [
