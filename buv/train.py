@@ -278,18 +278,19 @@ def _hydra_main():
     @hydra.main(version_base="1.3", config_path="pkg://buv.conf", config_name="config")
     def main(cfg: DictConfig) -> float:
         global _job_started
-        _job_started = True
         hc = HydraConfig.get()
         run_dir = Path(hc.runtime.output_dir)
         overrides = [o for o in hc.overrides.task if not o.startswith("resume=")]
         # .hydra/ is ours to write once the run starts (cli() told Hydra not to): a refused
         # run, or a sweep refused by its lock, leaves every run's files as they were
         write = partial(_write_hydra_files, run_dir, cfg) if hc.output_subdir is None else None
+        old_term = None
         try:
-            old_term = signal.signal(signal.SIGTERM, _raise_signalled)  # start-up: like Ctrl-C
-        except ValueError:  # not the main thread (a launcher's worker): leave signals alone
-            old_term = None
-        try:
+            _job_started = True  # inside the try: from here on a Ctrl-C gets the message below
+            try:
+                old_term = signal.signal(signal.SIGTERM, _raise_signalled)  # start-up: as Ctrl-C
+            except ValueError:  # not the main thread (a launcher's worker): leave signals alone
+                pass
             result = run(cfg, run_dir, on_start=write)
         except ConfigError as err:  # the config refused: before torch is imported
             _fail(f"error: {err}", 2, to_log=False)
