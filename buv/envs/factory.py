@@ -117,11 +117,139 @@ def mdp_transforms(cfg: EnvConfig, seed: int | None = None) -> list[Transform]:
     return ts
 
 
+class _EpisodeSum:
+    """TorchRL's ``RewardSum`` (one reward key) on plain mappings of tensors, for the fused step:
+    the same sum at a step, zero at a reset (the reset's merge keeps the rows not reset)."""
+
+    def __init__(self, t: RewardSum):
+        self.in_key, self.out_key = t.in_keys[0], t.out_keys[0]
+        spec = t.parent.full_reward_spec[self.in_key]
+        self.shape, self.dtype, self.device = spec.shape, spec.dtype, spec.device
+        self.mdp_prev_keys = (self.out_key,)
+
+    def mdp_step(self, prev, nxt) -> dict[str, torch.Tensor]:
+        prev_reward = prev.get(self.out_key, None)
+        return {self.out_key: (0.0 if prev_reward is None else prev_reward) + nxt.get(self.in_key)}
+
+    def mdp_reset(self, nxt) -> dict[str, torch.Tensor]:
+        return {self.out_key: torch.zeros(self.shape, dtype=self.dtype, device=self.device)}
+
+
+def _mdp_part(t: Transform):
+    """``t`` as a part of the fused step (an object with ``mdp_prev_keys``, ``mdp_step`` and
+    ``mdp_reset``), or None when it must run through TorchRL's transform calls: only parts with no
+    action (inverse) side fuse."""
+    if getattr(t, "in_keys_inv", None) or getattr(t, "out_keys_inv", None):
+        return None
+    if hasattr(t, "mdp_step"):
+        return t
+    if (type(t) is RewardSum and len(t.in_keys) == 1 and isinstance(t.in_keys[0], str)
+            and isinstance(t.out_keys[0], str) and t.reset_keys == ["_reset"]):
+        return _EpisodeSum(t)
+    return None
+
+
+class FusedMDP:
+    """The leading transforms of a ``TrackingEnv`` that fuse, as two functions on dicts of
+    tensors: ``step(prev, nxt)`` (``prev``: the entries of the step's input they read, ``nxt``: the
+    base env's step entries) and ``reset(nxt)``. Each part runs its own ``mdp_step`` /
+    ``mdp_reset`` in the Compose's order, so the arithmetic is the transforms' own; the gain is
+    one tensordict per call instead of a tensordict operation per entry per transform. The base
+    env runs them right after its own entries (``BUVTrackingEnv.set_post``): with ``sim.compile``
+    the observation and the transforms are one compiled graph per step and per reset."""
+
+    def __init__(self, parts: list):
+        self.parts = parts
+        self.prev_keys = tuple(dict.fromkeys(k for p in parts for k in p.mdp_prev_keys))
+
+    def step(self, prev: dict, nxt: dict) -> dict:
+        out = dict(nxt)
+        for p in self.parts:
+            out.update(p.mdp_step(prev, out))
+        return out
+
+    def reset(self, nxt: dict) -> dict:
+        out = dict(nxt)
+        for p in self.parts:
+            out.update(p.mdp_reset(out))
+        return out
+
+
 class TrackingEnv(TransformedEnv):
-    """The ``TransformedEnv`` that ``make_env`` returns. A partial reset merges the reset
-    vehicles' rows into the running tensordict with one ``torch.where`` per entry -- what TorchRL's
-    generic merge (``TensorDict.where(..., pad=0)``) computes, without its per-key bookkeeping. At
-    large N a few vehicles end on almost every step, so this merge runs on almost every step."""
+    """The ``TransformedEnv`` that ``make_env`` returns.
+
+    Its leading transforms that fuse (``FusedMDP``: the default stack's ``TrackingReward``,
+    ``TrackingMetrics``, ``TrackingState`` and ``RewardSum`` all do; a disturbance or an action
+    transform ends the run) are applied in one pass over the base env's entries, and the
+    tensordict is built once; the transforms after them run through TorchRL's calls as usual. A
+    step with a ``"next"`` preset or a ``"_step"`` mask, and a reset with keyword arguments, take
+    TorchRL's generic path. ``fused=False`` (``make_env(fused=False)``) takes it always.
+
+    A partial reset merges the reset vehicles' rows into the running tensordict with one
+    ``torch.where`` per entry -- what TorchRL's generic merge (``TensorDict.where(..., pad=0)``)
+    computes, without its per-key bookkeeping. At large N a few vehicles end on almost every step,
+    so this merge runs on almost every step."""
+
+    _fused: FusedMDP | None = None
+    _suffix: tuple = ()
+
+    def fuse(self, enabled: bool = True) -> TrackingEnv:
+        """(Re)build the fused step from the current transforms (call again after appending one)."""
+        self._fused, self._suffix = None, ()
+        if not isinstance(self.base_env, BUVTrackingEnv):
+            return self
+        self.base_env.set_post(None)
+        if not enabled:
+            return self
+        ts = list(self.transform) if isinstance(self.transform, Compose) else [self.transform]
+        parts = []
+        for t in ts:
+            part = _mdp_part(t)
+            if part is None:
+                break
+            parts.append(part)
+        if parts:
+            self._fused = fused = FusedMDP(parts)
+            self._suffix = tuple(ts[len(parts):])
+            self.base_env.set_post(fused.step, fused.reset)
+        return self
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        fused = self._fused
+        if fused is None or "next" in tensordict.keys() or "_step" in tensordict.keys():
+            return super()._step(tensordict)
+        tensordict_in = tensordict
+        if self._suffix:  # Compose.inv, less the fused parts (which have no inverse)
+            tensordict_in = tensordict.clone(False)
+            for t in reversed(self._suffix):
+                tensordict_in = t._inv_call(tensordict_in)
+        prev = {k: v for k in fused.prev_keys if (v := tensordict_in.get(k, None)) is not None}
+        nxt = self.base_env.step_entries(tensordict_in.get("action"),
+                                         tensordict_in.get("external_wrench", None), prev)
+        # The base env writes every done entry at its spec's shape: no _complete_done needed.
+        next_tensordict = TensorDict(nxt, batch_size=self.batch_size, device=self.device)
+        for t in self._suffix:
+            next_tensordict = t._step(tensordict_in, next_tensordict)
+        return next_tensordict
+
+    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs):
+        fused = self._fused
+        if fused is None or kwargs:
+            return super()._reset(tensordict, **kwargs)
+        if tensordict is not None and self._suffix:  # what TransformedEnv._reset hands on
+            state_keys = list(self.state_spec.keys(True, True))
+            tensordict = tensordict.select(*self.reset_keys, *state_keys, strict=False)
+        for t in reversed(self._suffix):
+            tensordict = t._reset_env_preprocess(tensordict)
+        mask = None if tensordict is None else tensordict.get("_reset", None)
+        tensordict_reset = TensorDict(self.base_env.reset_entries(mask, post=True),
+                                      batch_size=self.batch_size, device=self.device)
+        if self._suffix:
+            if tensordict is None:
+                tensordict = tensordict_reset.empty()
+            for t in self._suffix:
+                tensordict_reset = t._reset(tensordict, tensordict_reset)
+        return tensordict_reset
 
     def _reset_proc_data(self, tensordict, tensordict_reset):
         reset = None if tensordict is None else tensordict.get("_reset", None)
@@ -162,18 +290,22 @@ def merge_reset_rows(td: TensorDict, td_reset: TensorDictBase, reset: torch.Tens
 
 def make_env(num_envs: int = 1, *, cfg: EnvConfig | Mapping | DictConfig | None = None,
              device: torch.device | str = "cpu", seed: int | None = None,
-             transforms: Sequence[Transform] = (), **overrides) -> TransformedEnv:
+             transforms: Sequence[Transform] = (), fused: bool = True,
+             **overrides) -> TransformedEnv:
     """The batched BUV tracking env with the MDP transforms composed.
 
     ``make_env(16, task={"target": {"kind": "line"}}, shaping={"gompertz": True}, seed=0)``.
     Extra ``transforms`` (e.g. the PID's state primer) are appended after the MDP ones.
     ``seed`` is the root of the env's random streams (``buv.seeding``): the plant's ("env") and
     one per disturbance; None leaves them to torch's global generator.
+    ``fused`` runs the leading MDP transforms as one pass (``TrackingEnv``; under
+    ``torch.compile`` when ``sim.compile`` is on); ``fused=False`` runs each through TorchRL.
     """
     ec = env_config(cfg, **overrides)
     base = BUVTrackingEnv(ec.sim, ec.task, num_envs=num_envs, device=device,
                           seed=_stream(seed, "env"))
     env = TrackingEnv(base, Compose(*mdp_transforms(ec, seed), *transforms))
+    env.fuse(fused)
     env.env_config = ec
     return env
 

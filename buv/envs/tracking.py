@@ -15,6 +15,8 @@ tensordict is applied over the step (pushes; see ``buv.transforms.RandomPush``).
 from __future__ import annotations
 
 import numbers
+from collections.abc import Callable
+from functools import partial
 
 import torch
 from tensordict import TensorDict, TensorDictBase
@@ -81,11 +83,29 @@ class BUVTrackingEnv(EnvBase):
         self.time_out_of_view = torch.zeros(n, 1, dtype=f32, device=dev)
         self.fin_command = torch.zeros(n, 2, dtype=f32, device=dev)
         self._false = torch.zeros(n, 1, dtype=torch.bool, device=dev)
-        # One kernel for everything the observation derives from the state when the physics is
-        # compiled too (``sim.compile``); the same function runs eagerly otherwise.
-        self._observe_fn = (torch.compile(observe, dynamic=False, fullgraph=True)
-                            if sim.compile else observe)
         self._make_specs()
+        self.set_post(None)
+
+    def set_post(self, post: Callable[[dict, dict], dict] | None = None,
+                 post_reset: Callable[[dict], dict] | None = None) -> None:
+        """Functions of the entries that ``step_entries(prev=...)`` / ``reset_entries(post=True)``
+        run right after computing them (``post(prev, entries)``, ``post_reset(entries)``:
+        ``make_env``'s fused MDP transforms), so that with ``sim.compile`` the observation, the
+        episode bookkeeping and they are one compiled graph per call. ``_step`` and ``_reset``
+        (TorchRL's hooks) never run them."""
+        c = self
+        consts = dict(p_c=c._p_c, tol=c._tol, camera=c.sim_cfg.camera)
+        fns = {}
+        for name, step_post, reset_post in (("plain", None, None), ("post", post, post_reset)):
+            step = partial(_step_outputs, check_actions=c.check_actions,
+                           control_dt=c.sim_cfg.control_dt, lost_time=c.task.lost_time,
+                           max_steps=c.task.max_steps, post=step_post, **consts)
+            reset = partial(_reset_outputs, false=c._false, post=reset_post, **consts)
+            if c.sim_cfg.compile:  # compiled at the first call
+                step = torch.compile(step, dynamic=False, fullgraph=True)
+                reset = torch.compile(reset, dynamic=False, fullgraph=True)
+            fns[name] = (step, reset)
+        self._outputs_fns = fns
 
     # --- specs ------------------------------------------------------------------------------
     def _make_specs(self) -> None:
@@ -165,27 +185,16 @@ class BUVTrackingEnv(EnvBase):
         body = world_to_body(-pose[..., 0], -pose[..., 1], pose[..., 2])
         return in_view(torch.stack(body, -1), self.sim_cfg.camera)
 
-    # --- observation ------------------------------------------------------------------------
-    def _observe(self) -> dict[str, torch.Tensor]:
-        pose, vel, fins, tb, seen, in_tol = self._observe_fn(
-            self.sim.state, self.sim.target.pos, self._p_c, self._tol, self.sim_cfg.camera)
-        return {
-            "vehicle_pose": pose,
-            "vehicle_velocity": vel,
-            "fin_frequency": fins,
-            "fin_command": self.fin_command,
-            "target_body": tb,
-            "target_world": self.sim.target.pos,
-            "in_view": seen,
-            "in_tolerance": in_tol,
-            "time_out_of_view": self.time_out_of_view,
-            "step_count": self.step_count,
-        }
-
     # --- EnvBase hooks ----------------------------------------------------------------------
     def _reset(self, tensordict: TensorDictBase | None, **kwargs) -> TensorDictBase:
-        n = self.num_envs
         mask = None if tensordict is None else tensordict.get("_reset", None)
+        return TensorDict(self.reset_entries(mask), batch_size=self.batch_size, device=self.device)
+
+    def reset_entries(self, mask: torch.Tensor | None,
+                      post: bool = False) -> dict[str, torch.Tensor]:
+        """``_reset`` as a dict of entries (``mask``: the vehicles to reset, None for all), for a
+        caller that builds its tensordict once; ``post``: with ``set_post``'s function run."""
+        n = self.num_envs
         if mask is None:
             mask = torch.ones(n, dtype=torch.bool, device=self.device)
         else:
@@ -198,10 +207,10 @@ class BUVTrackingEnv(EnvBase):
         self.step_count = self.step_count.masked_fill(m, 0)
         self.time_out_of_view = self.time_out_of_view.masked_fill(m, 0.0)
         self.fin_command = self.fin_command.masked_fill(m, 0.0)
-        out = self._observe()
-        out.update(done=self._false.clone(), terminated=self._false.clone(),
-                   truncated=self._false.clone())
-        return TensorDict(out, batch_size=self.batch_size, device=self.device)
+        fn = self._outputs_fns["post" if post else "plain"][1]
+        pos = self.sim.target.pos
+        return fn(self.sim.state, pos, pos.T.contiguous(), self.fin_command, self.step_count,
+                  self.time_out_of_view)
 
     def _validate_action(self, action: torch.Tensor) -> None:
         if action.shape != (self.num_envs, 2):
@@ -231,31 +240,77 @@ class BUVTrackingEnv(EnvBase):
                 " Lower sim.physics_dt or make those values less extreme")
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        action = tensordict.get("action")
+        out = self.step_entries(tensordict.get("action"), tensordict.get("external_wrench", None))
+        return TensorDict(out, batch_size=self.batch_size, device=self.device)
+
+    def step_entries(self, action: torch.Tensor, wrench: torch.Tensor | None = None,
+                     prev: dict | None = None) -> dict[str, torch.Tensor]:
+        """``_step`` as a dict of entries, for a caller that builds its tensordict once; ``prev``
+        (the entries of the step's input that ``set_post``'s function reads) goes to it."""
         if self.check_actions and action.shape != (self.num_envs, 2):
             self._validate_action(action)
         cmd = action.clamp(-1.0, 1.0)
-        wrench = tensordict.get("external_wrench", None)
         self.sim.step(cmd, wrench, self.rng)
+        fn = self._outputs_fns["plain" if prev is None else "post"][0]
+        pos = self.sim.target.pos
+        ok, out = fn(self.sim.state, pos, pos.T.contiguous(), action, cmd, self.step_count,
+                     self.time_out_of_view, {} if prev is None else prev)
         # The step's one host sync: a finite plant state and (check_actions) a finite action.
-        ok = torch.isfinite(self.sim.state).all()
-        if self.check_actions:
-            ok = ok & torch.isfinite(action).all()
         if not bool(ok):
             if self.check_actions:
                 self._validate_action(action)  # a NaN/inf action: say so
             raise NonFiniteStateError(self._diverged_message(wrench))
-        self.fin_command = cmd
-        self.step_count = self.step_count + 1
-        out = self._observe()
-        self.time_out_of_view = out["time_out_of_view"] = (
-            self.time_out_of_view + self.sim_cfg.control_dt).masked_fill(out["in_view"], 0.0)
-        terminated = self.time_out_of_view > self.task.lost_time + 1e-6
-        truncated = self.step_count >= self.task.max_steps
-        out.update(reward=torch.zeros(n := self.num_envs, 1, device=self.device),
-                   terminated=terminated, truncated=truncated, done=terminated | truncated)
-        return TensorDict(out, batch_size=(n,), device=self.device)
+        self.fin_command, self.step_count = cmd, out["step_count"]
+        self.time_out_of_view = out["time_out_of_view"]
+        return out
 
+
+def _observation(state, target_pos, target_rows, fin_command, step_count, time_out_of_view,
+                 p_c, tol, camera) -> dict[str, torch.Tensor]:
+    # ``target_rows``: ``target_pos`` [N, 2] copied to contiguous rows [2, N] before the call.
+    # Read in place, a compiled graph falls back to scalar code for the whole observation (a
+    # strided load); from rows it vectorises. Eagerly the same subtractions see the same numbers.
+    pose, vel, fins, tb, seen, in_tol = observe(state, target_rows.T, p_c, tol, camera)
+    return {
+        "vehicle_pose": pose,
+        "vehicle_velocity": vel,
+        "fin_frequency": fins,
+        "fin_command": fin_command,
+        "target_body": tb,
+        "target_world": target_pos,
+        "in_view": seen,
+        "in_tolerance": in_tol,
+        "time_out_of_view": time_out_of_view,
+        "step_count": step_count,
+    }
+
+
+def _step_outputs(state, target_pos, target_rows, action, cmd, step_count, time_out_of_view, prev,
+                  *,
+                  check_actions, p_c, tol, camera, control_dt, lost_time, max_steps, post):
+    """What a step reports once the plant has moved: (finite state and action, the entries)."""
+    ok = torch.isfinite(state).all()
+    if check_actions:
+        ok = ok & torch.isfinite(action).all()
+    step_count = step_count + 1
+    out = _observation(state, target_pos, target_rows, cmd, step_count, time_out_of_view, p_c,
+                       tol, camera)
+    out["time_out_of_view"] = time_out_of_view = (
+        time_out_of_view + control_dt).masked_fill(out["in_view"], 0.0)
+    terminated = time_out_of_view > lost_time + 1e-6
+    truncated = step_count >= max_steps
+    out.update(reward=torch.zeros(state.shape[1], 1, device=state.device),
+               terminated=terminated, truncated=truncated, done=terminated | truncated)
+    return ok, (out if post is None else post(prev, out))
+
+
+def _reset_outputs(state, target_pos, target_rows, fin_command, step_count, time_out_of_view, *,
+                   p_c, tol, camera, false, post):
+    """What a reset reports once the plant is reset: the entries."""
+    out = _observation(state, target_pos, target_rows, fin_command, step_count,
+                       time_out_of_view, p_c, tol, camera)
+    out.update(done=false.clone(), terminated=false.clone(), truncated=false.clone())
+    return out if post is None else post(out)
 
 def observe(state: torch.Tensor, target_pos: torch.Tensor, p_c: torch.Tensor, tol: float,
             camera) -> tuple[torch.Tensor, ...]:

@@ -21,25 +21,40 @@ class TrackingMetrics(Transform):
     def __init__(self):
         super().__init__(in_keys=["in_tolerance", "step_count"], out_keys=list(KEYS))
 
-    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
-        in_tol = next_tensordict.get("in_tolerance")
-        count = next_tensordict.get("step_count")
-        reached_before = tensordict.get("reached")
+    # The transform on plain mappings of tensors (see ``TrackingReward.mdp_step``): ``_step`` and
+    # ``_reset`` apply these, and ``buv.make_env``'s fused step calls them on dicts.
+    mdp_prev_keys: tuple[str, ...] = KEYS
+
+    def mdp_step(self, prev, nxt) -> dict[str, torch.Tensor]:
+        """The entries this transform adds to the step's output ``nxt`` (``prev``: the step's input)."""
+        in_tol = nxt.get("in_tolerance")
+        count = nxt.get("step_count")
+        reached_before = prev.get("reached")
         first = in_tol & ~reached_before
-        next_tensordict.set("reached", reached_before | in_tol)
-        next_tensordict.set("steps_to_reach", torch.where(first, count, tensordict.get("steps_to_reach")))
-        next_tensordict.set("steps_in_tolerance", tensordict.get("steps_in_tolerance") + in_tol.long())
-        return next_tensordict
+        return {
+            "reached": reached_before | in_tol,
+            "steps_to_reach": torch.where(first, count, prev.get("steps_to_reach")),
+            "steps_in_tolerance": prev.get("steps_in_tolerance") + in_tol.long(),
+        }
+
+    def mdp_reset(self, nxt) -> dict[str, torch.Tensor]:
+        """The entries of a fresh episode for every row of a reset's output ``nxt`` (the reset's
+        merge keeps the rows that were not reset)."""
+        in_tol = nxt.get("in_tolerance")
+        return {
+            "reached": in_tol.clone(),
+            "steps_to_reach": torch.where(in_tol, 0, -1).long(),
+            "steps_in_tolerance": in_tol.long(),
+        }
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        return next_tensordict.update(self.mdp_step(tensordict, next_tensordict))
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
         in_tol = tensordict_reset.get("in_tolerance")
         mask = reset_mask(tensordict, tensordict_reset.batch_size, in_tol.device)[:, None]
         prev = {k: tensordict.get(k, None) if tensordict is not None else None for k in KEYS}
-        fresh = {
-            "reached": in_tol.clone(),
-            "steps_to_reach": torch.where(in_tol, 0, -1).long(),
-            "steps_in_tolerance": in_tol.long(),
-        }
+        fresh = self.mdp_reset(tensordict_reset)
         for k in KEYS:
             v = fresh[k] if prev[k] is None else torch.where(mask, fresh[k], prev[k])
             tensordict_reset.set(k, v)

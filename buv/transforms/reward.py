@@ -37,17 +37,27 @@ class TrackingReward(Transform):
             "reward_lost": c.lost_penalty * td.get("terminated").to(tb.dtype),
         }
 
+    # ``mdp_step`` / ``mdp_reset`` are the transform on plain mappings of tensors (a tensordict or
+    # a dict): ``_step`` / ``_reset`` apply them, and ``buv.make_env``'s fused step calls them on
+    # dicts, so both paths run the same arithmetic.
+    mdp_prev_keys: tuple[str, ...] = ()
+
+    def mdp_step(self, prev, nxt) -> dict[str, torch.Tensor]:
+        """The entries this transform adds to the step's output ``nxt`` (``prev``: the step's input)."""
+        out = self.terms(nxt)
+        out["reward"] = sum(out.values())
+        return out
+
+    def mdp_reset(self, nxt) -> dict[str, torch.Tensor]:
+        """The entries this transform adds to a reset's output ``nxt``, for every row."""
+        ref = nxt.get("in_tolerance")
+        return {k: torch.zeros(ref.shape, dtype=torch.float32, device=ref.device) for k in COMPONENTS}
+
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
-        terms = self.terms(next_tensordict)
-        next_tensordict.update(terms)
-        next_tensordict.set("reward", sum(terms.values()))
-        return next_tensordict
+        return next_tensordict.update(self.mdp_step(tensordict, next_tensordict))
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
-        ref = tensordict_reset.get("in_tolerance")
-        for k in COMPONENTS:
-            tensordict_reset.set(k, torch.zeros(ref.shape, dtype=torch.float32, device=ref.device))
-        return tensordict_reset
+        return tensordict_reset.update(self.mdp_reset(tensordict_reset))
 
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:
         for k in COMPONENTS:

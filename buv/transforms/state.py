@@ -79,20 +79,24 @@ class TrackingState(Transform):
         self.out_key = out_key
         self.previous_action, self.history, self.size = cfg.previous_action, cfg.history, cfg.size
 
-    def _frame(self, td: TensorDictBase) -> torch.Tensor:
+    def _frame(self, td) -> torch.Tensor:
         frame = tracking_state(td.get("target_body"), td.get("vehicle_velocity"),
                                self.p_c, self.inv_scale, self.tolerance)
         if self.previous_action:
             frame = torch.cat((frame, td.get("fin_command")), -1)
         return frame
 
-    def _call(self, td: TensorDictBase) -> TensorDictBase:
-        td.set(self.out_key, stack_frames(self._frame(td), None, self.history))
-        return td
+    @property
+    def mdp_prev_keys(self) -> tuple[str, ...]:
+        """Entries of the step's input that ``mdp_step`` reads: the last observation, if stacked."""
+        return (self.out_key,) if self.history > 1 else ()
 
-    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
-        frame = self._frame(next_tensordict)
-        previous = tensordict.get(self.out_key, None) if self.history > 1 else None
+    # The transform on plain mappings of tensors (see ``TrackingReward.mdp_step``): ``_step`` and
+    # ``_reset`` apply these, and ``buv.make_env``'s fused step calls them on dicts.
+    def mdp_step(self, prev, nxt) -> dict[str, torch.Tensor]:
+        """The entries this transform adds to the step's output ``nxt`` (``prev``: the step's input)."""
+        frame = self._frame(nxt)
+        previous = prev.get(self.out_key, None) if self.history > 1 else None
         if self.history > 1 and previous is None:
             raise KeyError(f"history={self.history}: the step's input must carry the last "
                            f"{self.out_key!r} (what reset or the last step returned), whose "
@@ -101,8 +105,17 @@ class TrackingState(Transform):
             raise ValueError(f"the step's input has an {self.out_key!r} of {previous.shape[-1]} "
                              f"entries; this env's observation has {self.size} "
                              f"(history={self.history} frames of {frame.shape[-1]})")
-        next_tensordict.set(self.out_key, stack_frames(frame, previous, self.history))
-        return next_tensordict
+        return {self.out_key: stack_frames(frame, previous, self.history)}
+
+    def mdp_reset(self, nxt) -> dict[str, torch.Tensor]:
+        """The first observation of an episode, for every row of a reset's output ``nxt``."""
+        return {self.out_key: stack_frames(self._frame(nxt), None, self.history)}
+
+    def _call(self, td: TensorDictBase) -> TensorDictBase:
+        return td.update(self.mdp_reset(td))
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        return next_tensordict.update(self.mdp_step(tensordict, next_tensordict))
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
         return self._call(tensordict_reset)
