@@ -261,6 +261,26 @@ class TrackingEnv(TransformedEnv):
         return merge_reset_rows(tensordict, tensordict_reset, reset.reshape(tensordict.batch_size))
 
 
+def _where_rows(reset: torch.Tensor, new: list[torch.Tensor],
+                old: list[torch.Tensor]) -> list[torch.Tensor]:
+    """``torch.where(reset, new, old)`` per pair, ``reset`` [*batch] over each entry's trailing
+    dims. The condition is materialised once per trailing shape: broadcast along an entry's last
+    dim (an [N, 3] pose), ``torch.where`` falls off its vectorised loop and costs ~6x."""
+    nd = reset.ndim
+    conds: dict[tuple, torch.Tensor] = {}
+    out = []
+    for n, o in zip(new, old, strict=True):
+        trail = tuple(o.shape[nd:])
+        cond = conds.get(trail)
+        if cond is None:
+            cond = reset.reshape(*reset.shape, *(1,) * len(trail))
+            if any(d != 1 for d in trail):
+                cond = cond.expand(o.shape).contiguous()
+            conds[trail] = cond
+        out.append(torch.where(cond, n, o))
+    return out
+
+
 def merge_reset_rows(td: TensorDict, td_reset: TensorDictBase, reset: torch.Tensor) -> TensorDict:
     """``td`` with the rows where ``reset`` [*batch] holds taken from ``td_reset``, in place of
     ``td``'s entries (``td.where(~reset, other=td_reset, out=td, pad=0)``: an entry only one side
@@ -269,14 +289,19 @@ def merge_reset_rows(td: TensorDict, td_reset: TensorDictBase, reset: torch.Tens
         return td.update(td_reset)
     nd = reset.ndim
     missing = set(td_reset.keys())
+    keys, news, olds = [], [], []
     for key in list(td.keys()):
         old, new = td._get_str(key, None), td_reset._get_str(key, None)
         missing.discard(key)
         if isinstance(old, TensorDictBase) or isinstance(new, TensorDictBase):
             val = old.where(~reset, other=old.empty() if new is None else new, pad=0)
+        elif new is not None:
+            keys.append(key), news.append(new), olds.append(old)
+            continue
         else:
-            cond = reset.reshape(*reset.shape, *(1,) * (old.ndim - nd))
-            val = old.masked_fill(cond, 0) if new is None else torch.where(cond, new, old)
+            val = old.masked_fill(reset.reshape(*reset.shape, *(1,) * (old.ndim - nd)), 0)
+        td._set_str(key, val, inplace=False, validated=True)
+    for key, val in zip(keys, _where_rows(reset, news, olds), strict=True):
         td._set_str(key, val, inplace=False, validated=True)
     for key in missing:
         new = td_reset._get_str(key, None)
