@@ -20,9 +20,9 @@ def test_bench_env_prints_the_table_with_ratios():
     table = _table(out)
     assert table[0][:2] == ["backend", "N"]
     rows = table[2:]
-    assert [r[0] for r in rows] == ["gymnasium loop", "torchrl eager", "torchrl eager",
-                                    "simulator only, eager"]
-    assert [int(r[1]) for r in rows] == [1, 1, 8, 8]
+    assert [r[0] for r in rows] == ["gymnasium loop", "torchrl fused eager", "torchrl fused eager",
+                                    "torchrl unfused eager", "simulator only, eager"]
+    assert [int(r[1]) for r in rows] == [1, 1, 8, 8, 8]
     assert float(rows[0][4]) == 1.0
     assert all(float(r[3].replace(",", "")) > 0 for r in rows)
 

@@ -217,3 +217,76 @@ def test_random_starts_from_the_pool_see_the_target_and_follow_the_seed():
     torch.testing.assert_close(a, starts(1), rtol=0, atol=0)
     assert not torch.equal(a, starts(2))
     assert a.unique(dim=0).shape[0] == a.shape[0]  # no start handed out twice
+
+
+def _collect(env, steps=40, seed=7):
+    """The collector's use of an env: random actions, ``step_and_maybe_reset``, partial resets as
+    episodes end (``max_steps`` is short so that they do)."""
+    g = torch.Generator().manual_seed(seed)
+    td, out = env.reset(), []
+    for _ in range(steps):
+        td.set("action", torch.rand(*env.batch_size, 2, generator=g) * 2 - 1)
+        step, td = env.step_and_maybe_reset(td)
+        out.append(step.clone())
+    return torch.stack(out, 1)
+
+
+FUSE_CASES = [
+    {},  # the default stack: everything fuses
+    {"observation": {"history": 3, "previous_action": True}},
+    {"disturbance": {"state": {"enabled": True, "prob": 0.5},
+                     "push": {"enabled": True, "prob": 0.5}}},  # fuses up to the disturbance
+    {"shaping": {"gompertz": True}, "target": "random_walk"},
+]
+
+
+@pytest.mark.parametrize("case", FUSE_CASES, ids=["default", "history", "disturbed", "shaped"])
+def test_fused_step_is_bitwise_the_transforms_one(case):
+    """make_env's fused MDP pass gives, bit for bit, what each transform's TorchRL call gives
+    (``fused=False``), through steps and partial resets, with a PID primer appended."""
+    from buv.control import PIDConfig, make_pid
+    from buv.envs import env_config
+
+    case = dict(case)
+    kind = case.pop("target", "static")
+    ec = env_config(task={"max_steps": 7, "target": {"kind": kind}}, **case)
+    runs = []
+    for fused in (True, False):
+        pid = make_pid(PIDConfig(), ec.sim, ec.task)
+        env = buv.make_env(5, cfg=ec, seed=3, fused=fused, transforms=[pid.make_primer()])
+        assert (env._fused is not None) is fused
+        runs.append(_collect(env))
+    a, b = runs
+    assert set(a.keys(True, True)) == set(b.keys(True, True))
+    assert a["next", "done"].any()
+    for key in a.keys(True, True):
+        assert torch.equal(a[key], b[key]), key
+
+
+def test_fused_step_keeps_torchrls_generic_path_for_presets():
+    """A step whose input carries a ``"next"`` preset takes TorchRL's path: the preset's entries
+    that the step does not compute are kept, as without fusion."""
+    outs = []
+    for fused in (True, False):
+        env = buv.make_env(3, seed=0, fused=fused)
+        td = env.reset().set("action", torch.zeros(3, 2))
+        td["next"] = TensorDict({"extra": torch.full((3, 1), 7.0)}, [3])
+        outs.append(env.step(td))
+    assert (outs[0]["next", "extra"] == 7.0).all()
+    for key in outs[1].keys(True, True):
+        assert torch.equal(outs[0][key], outs[1][key]), key
+
+
+def test_compiled_fused_step_matches_the_eager_env():
+    """``sim.compile``: the physics, the observation and the fused transforms under
+    torch.compile give the eager env's rollout to float tolerance (inductor's kernels round
+    differently, so not bitwise) and the same flags."""
+    ec = {"task": {"max_steps": 6}}
+    eager = _collect(buv.make_env(4, seed=1, fused=False, **ec), steps=15)
+    compiled = _collect(buv.make_env(4, seed=1, sim={"compile": True}, **ec), steps=15)
+    for key in eager.keys(True, True):
+        if eager[key].dtype.is_floating_point:
+            torch.testing.assert_close(compiled[key], eager[key], rtol=1e-4, atol=1e-4,
+                                       msg=str(key))
+        else:
+            assert torch.equal(compiled[key], eager[key]), key

@@ -1,8 +1,11 @@
 """``python -m buv.bench env``: vehicle-steps per second through TorchRL (``env.rollout`` of
 ``buv.make_env`` with the MDP transforms and random actions) for several batch sizes, against the
-gymnasium single-vehicle loop measured in the same run. ``--compile`` adds rows with the physics
-step under ``torch.compile``; the last rows time the bare simulator (no TorchRL) at the largest N,
-to show where time goes.
+gymnasium single-vehicle loop measured in the same run. At the largest N the unfused env
+(``make_env(fused=False)``: each transform through TorchRL's calls) is measured in turns with the
+fused default. ``--compile`` adds rows with ``sim.compile`` (the physics step and the observation
+with the fused transforms under ``torch.compile``; warm-up = the first 3-step rollout, compilation
+included), and a row of the collector's step loop without ``rollout``'s stacking; the last rows
+time the bare simulator (no TorchRL) at the largest N, to show where time goes.
 
 ``python -m buv.bench gym-vector``: what a gymnasium client gets at N vehicles, gymnasium's
 ``SyncVectorEnv`` of N single-vehicle envs against ``make_vec``'s vector entry point (the batched
@@ -16,16 +19,47 @@ import time
 import torch
 
 
-def _torchrl_rate(n: int, steps: int, compile_sim: bool) -> tuple[float, float]:
+def _make(n: int, compile_sim: bool, fused: bool):
     import buv
 
-    env = buv.make_env(n, seed=0, sim={"compile": compile_sim})
+    env = buv.make_env(n, seed=0, sim={"compile": compile_sim}, fused=fused)
     t0 = time.perf_counter()
     env.rollout(3, break_when_any_done=False)  # warm-up (and compilation, if any)
-    warm = time.perf_counter() - t0
+    return env, time.perf_counter() - t0
+
+
+def _rollout_time(env, steps: int) -> float:
     t0 = time.perf_counter()
     env.rollout(steps, break_when_any_done=False)
-    return n * steps / (time.perf_counter() - t0), warm
+    return time.perf_counter() - t0
+
+
+def _loop_time(env, steps: int) -> float:
+    """The collector's use of the env without ``rollout``'s stacking of the steps: random action,
+    ``step_and_maybe_reset``."""
+    td = env.reset()
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        td = env.rand_action(td)
+        _, td = env.step_and_maybe_reset(td)
+    return time.perf_counter() - t0
+
+
+def _torchrl_rates(n: int, steps: int, compile_sim: bool, variants: list[tuple[str, bool, bool]],
+                   rounds: int = 3) -> list[dict]:
+    """Rows for ``variants`` (label, fused, rollout or step loop) at ``n``, measured in turns
+    (``rounds`` times each, best kept) so that a change in the machine's load hits them alike."""
+    envs = {}
+    for _label, fused, _ in variants:
+        if fused not in envs:
+            envs[fused] = _make(n, compile_sim, fused)
+    best = {label: float("inf") for label, _, _ in variants}
+    for _ in range(rounds):
+        for label, fused, rollout in variants:
+            env = envs[fused][0]
+            best[label] = min(best[label], (_rollout_time if rollout else _loop_time)(env, steps))
+    return [{"backend": label, "N": n, "steps": steps, "rate": n * steps / best[label],
+             "warm": envs[fused][1]} for label, fused, _ in variants]
 
 
 def _sim_rate(n: int, steps: int, compile_sim: bool) -> tuple[float, float]:
@@ -63,20 +97,27 @@ def _gym_rate(steps: int) -> float:
 
 
 def bench_env(sizes: list[int], budget: int, compile_sizes: list[int]) -> list[dict]:
-    """Measure every row in this one process; ratios are against the gymnasium loop of this run."""
+    """Measure every row in this one process; ratios are against the gymnasium loop of this run.
+    ``fused`` rows are ``buv.make_env`` as it comes (its MDP transforms in one pass, a compiled
+    graph with ``sim.compile``); ``unfused`` rows are ``make_env(fused=False)``, each transform
+    through TorchRL's calls, measured in turns with them at the largest N."""
     gym_steps = max(100, budget // 4096)
     rows = [{"backend": "gymnasium loop", "N": 1, "steps": gym_steps, "rate": _gym_rate(gym_steps),
              "warm": 0.0}]
+    largest = max(sizes) if sizes else None
     for n in sizes:
         steps = max(50, min(2000, budget // n))
-        rate, warm = _torchrl_rate(n, steps, False)
-        rows.append({"backend": "torchrl eager", "N": n, "steps": steps, "rate": rate, "warm": warm})
+        variants = [("torchrl fused eager", True, True)]
+        if n == largest:
+            variants.append(("torchrl unfused eager", False, True))
+        rows += _torchrl_rates(n, steps, False, variants)
     for n in compile_sizes:
         steps = max(50, min(2000, budget // n))
-        rate, warm = _torchrl_rate(n, steps, True)
-        rows.append({"backend": "torchrl compiled", "N": n, "steps": steps, "rate": rate, "warm": warm})
+        rows += _torchrl_rates(n, steps, True, [
+            ("torchrl fused compiled", True, True), ("torchrl unfused compiled", False, True),
+            ("torchrl fused compiled, step loop (no rollout stack)", True, False)])
     if sizes:
-        n = max(sizes)
+        n = largest
         steps = max(50, min(2000, budget // n))
         for compiled in ([False, True] if n in compile_sizes else [False]):
             rate, warm = _sim_rate(n, steps, compiled)
