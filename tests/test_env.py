@@ -263,6 +263,18 @@ def test_fused_step_is_bitwise_the_transforms_one(case):
         assert torch.equal(a[key], b[key]), key
 
 
+def test_a_transform_appended_after_make_env_runs_in_the_fused_step():
+    """The fused step rebuilds itself when the transforms change: an appended transform runs."""
+    from torchrl.envs import RewardScaling
+
+    env = buv.make_env(3, seed=0)
+    env.append_transform(RewardScaling(loc=0.0, scale=2.0, in_keys=["reward"],
+                                       out_keys=["scaled"]))
+    out = env.rollout(4, break_when_any_done=False)
+    torch.testing.assert_close(out["next", "scaled"], 2.0 * out["next", "reward"], rtol=0, atol=0)
+    assert env._fused is not None and len(env._suffix) == 1
+
+
 def test_fused_step_keeps_torchrls_generic_path_for_presets():
     """A step whose input carries a ``"next"`` preset takes TorchRL's path: the preset's entries
     that the step does not compute are kept, as without fusion."""

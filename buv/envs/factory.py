@@ -192,16 +192,19 @@ class TrackingEnv(TransformedEnv):
 
     _fused: FusedMDP | None = None
     _suffix: tuple = ()
+    _fused_over: tuple = ()  # the transforms the fused step was built from
 
     def fuse(self, enabled: bool = True) -> TrackingEnv:
-        """(Re)build the fused step from the current transforms (call again after appending one)."""
-        self._fused, self._suffix = None, ()
+        """(Re)build the fused step from the current transforms; a step or reset rebuilds it
+        itself when the transforms changed since (``append_transform`` and the like)."""
+        self._fused, self._suffix, self._fused_over = None, (), ()
         if not isinstance(self.base_env, BUVTrackingEnv):
             return self
         self.base_env.set_post(None)
         if not enabled:
             return self
         ts = list(self.transform) if isinstance(self.transform, Compose) else [self.transform]
+        self._fused_over = tuple(ts)
         parts = []
         for t in ts:
             part = _mdp_part(t)
@@ -214,8 +217,16 @@ class TrackingEnv(TransformedEnv):
             self.base_env.set_post(fused.step, fused.reset)
         return self
 
+    def _current_fused(self) -> FusedMDP | None:
+        if self._fused is not None:
+            ts = self.transform
+            if len(ts) != len(self._fused_over) or any(
+                    a is not b for a, b in zip(ts, self._fused_over, strict=True)):
+                self.fuse()
+        return self._fused
+
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        fused = self._fused
+        fused = self._current_fused()
         if fused is None or "next" in tensordict.keys() or "_step" in tensordict.keys():
             return super()._step(tensordict)
         tensordict_in = tensordict
@@ -233,7 +244,7 @@ class TrackingEnv(TransformedEnv):
         return next_tensordict
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs):
-        fused = self._fused
+        fused = self._current_fused()
         if fused is None or kwargs:
             return super()._reset(tensordict, **kwargs)
         if tensordict is not None and self._suffix:  # what TransformedEnv._reset hands on
