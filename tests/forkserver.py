@@ -101,9 +101,10 @@ def serve(path: str) -> None:
     sel.register(listener, selectors.EVENT_READ, "accept")
     sel.register(wake_r, selectors.EVENT_READ, "child")
     children: dict[int, socket.socket] = {}
+    parent = os.getppid()
     print("ready", flush=True)
-    while True:
-        for key, _ in sel.select():
+    while os.getppid() == parent:  # a test process killed outright leaves no server behind
+        for key, _ in sel.select(timeout=1.0):
             if key.data == "accept":
                 conn, _ = listener.accept()
                 try:
@@ -155,6 +156,11 @@ def serve(path: str) -> None:
                         os.kill(pid, signal.SIGKILL)
                     except ProcessLookupError:
                         pass
+    for pid in children:
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
 
 
 class ForkedProcess:

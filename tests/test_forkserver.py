@@ -10,6 +10,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 from conftest import ROOT, _fork_server, cli_env, popen_m, run_m
@@ -70,3 +71,24 @@ def test_a_child_whose_test_side_goes_away_is_killed(server, tmp_path):
         time.sleep(0.05)
     os.kill(proc.pid, signal.SIGKILL)
     pytest.fail("the orphaned child was still running after 30 s")
+
+
+def _running(pid: int) -> bool:
+    try:
+        return "\nState:\tZ" not in Path(f"/proc/{pid}/status").read_text()
+    except FileNotFoundError:
+        return False
+
+
+def test_a_server_whose_test_process_dies_goes_too(server, tmp_path):
+    code = ("import os, sys; from pathlib import Path; sys.path.insert(0, 'tests'); "
+            "from forkserver import ForkServer; from conftest import cli_env; "
+            f"s = ForkServer(cli_env(), Path({str(tmp_path)!r})); s._start(); "
+            "print(s.proc.pid, flush=True); os._exit(0)")
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=cli_env(),
+                         capture_output=True, text=True, timeout=120)
+    pid = int(out.stdout.split()[0])
+    deadline = time.monotonic() + 30
+    while _running(pid) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not _running(pid), "the fork server outlived its test process"
