@@ -116,42 +116,48 @@ def test_help_is_hydras_text_answered_before_torch_is_imported(script, func, mod
     assert fast.stdout == hydra.stdout and script in fast.stdout.splitlines()[0]
 
 
-# torch, TensorDict and TorchRL made unimportable, then python -m buv.train <args>
-TORCHLESS_TRAIN = ("import runpy, sys; sys.modules.update(torch=None, tensordict=None, torchrl=None); "
-                   "sys.argv = ['buv.train', *{args!r}]; "
-                   "runpy.run_module('buv.train', run_name='__main__', alter_sys=True)")
+# torch, TensorDict and TorchRL made unimportable, then python -m <module> <args>
+TORCHLESS = ("import runpy, sys; sys.modules.update(torch=None, tensordict=None, torchrl=None); "
+             "sys.argv = [{module!r}, *{args!r}]; "
+             "runpy.run_module({module!r}, run_name='__main__', alter_sys=True)")
 
 
-@pytest.mark.parametrize("args,code,expect", [
-    (["algo.gamma=abc"], 1, "Error merging override algo.gamma=abc\nValue 'abc' of type 'str' "
-                            "could not be converted to Float\n    full_key: algo.gamma\n"),
-    (["algo=nope"], 1, "In 'config': Could not find 'algo/nope'\n\nAvailable options in 'algo':\n"
-                       + "".join(f"\t{name}\n" for name in sorted(ALGORITHMS))),
-    (["algo.gama=0.9"], 1, "Could not override 'algo.gama'.\nTo append to your config use "
-                           "+algo.gama=0.9\nKey 'gama' not in 'DDPGConfig'\n"),
-    (["algo.gamma=2"], 2, "error: algo.gamma=2.0 is not allowed: algo.gamma must be a finite "
-                          "number in (0, 1] (eq. 8)\n"),
+@pytest.mark.parametrize("module,args,code,expect", [
+    ("buv.train", ["algo.gamma=abc"], 1, "Error merging override algo.gamma=abc\nValue 'abc' of "
+     "type 'str' could not be converted to Float\n    full_key: algo.gamma\n"),
+    ("buv.train", ["algo=nope"], 1, "In 'config': Could not find 'algo/nope'\n\nAvailable options "
+     "in 'algo':\n" + "".join(f"\t{name}\n" for name in sorted(ALGORITHMS))),
+    ("buv.train", ["algo.gama=0.9"], 1, "Could not override 'algo.gama'.\nTo append to your config "
+     "use +algo.gama=0.9\nKey 'gama' not in 'DDPGConfig'\n"),
+    ("buv.train", ["algo.gamma=2"], 2, "error: algo.gamma=2.0 is not allowed: algo.gamma must be a "
+     "finite number in (0, 1] (eq. 8)\n"),
+    ("buv.eval", ["episodes=abc"], 1, "Error merging override episodes=abc\nValue 'abc' of type "
+     "'str' could not be converted to Integer\n"),
+    ("buv.eval", ["pid.p_r=-1"], 1, "eval error: pid.p_r=-1.0 is not allowed: pid.p_r must be a "
+     "finite number >= 0"),
 ])
-def test_config_errors_answer_before_torch_is_imported(tmp_path, args, code, expect):
+def test_config_errors_answer_before_torch_is_imported(tmp_path, module, args, code, expect):
     """A composition error (a wrong type, an unknown option or key: Hydra's message) and a value
     ``load_config`` refuses are reported, word for word, with torch, TensorDict and TorchRL
     unimportable: the schema and the command line import none of them before the config is
     valid (importing one would fail the run with an ImportError instead)."""
-    proc = subprocess.run([sys.executable, "-c", TORCHLESS_TRAIN.format(args=args)], cwd=tmp_path,
-                          env=cli_env(), capture_output=True, text=True, timeout=120)
+    proc = subprocess.run([sys.executable, "-c", TORCHLESS.format(module=module, args=args)],
+                          cwd=tmp_path, env=cli_env(), capture_output=True, text=True, timeout=120)
     assert proc.returncode == code, proc.stderr[-3000:]
     assert expect in proc.stderr, proc.stderr[-3000:]
     assert "ImportError" not in proc.stderr and "ModuleNotFoundError" not in proc.stderr
 
 
-@pytest.mark.parametrize("line,expect", [
-    ("buv-train algo=", [f"algo={name}" for name in sorted(ALGORITHMS)]),
-    ("buv-train algo.actor", ["algo.actor_lr="]),
+@pytest.mark.parametrize("module,line,expect", [
+    ("buv.train", "buv-train algo=", [f"algo={name}" for name in sorted(ALGORITHMS)]),
+    ("buv.train", "buv-train algo.actor", ["algo.actor_lr="]),
+    ("buv.eval", "buv-eval scenar", ["scenarios."]),
 ])
-def test_tab_completion_answers_before_torch_is_imported(tmp_path, line, expect):
+def test_tab_completion_answers_before_torch_is_imported(tmp_path, module, line, expect):
     """Hydra's completion query (what ``hydra_bash_completion`` asks ``buv-train -sc
     query=bash``) answers from the schema with torch, TensorDict and TorchRL unimportable."""
-    proc = subprocess.run([sys.executable, "-c", TORCHLESS_TRAIN.format(args=["-sc", "query=bash"])],
+    proc = subprocess.run([sys.executable, "-c",
+                           TORCHLESS.format(module=module, args=["-sc", "query=bash"])],
                           cwd=tmp_path, env=cli_env(COMP_LINE=line), capture_output=True,
                           text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr[-3000:]
