@@ -299,8 +299,12 @@ def _hydra_main():
         except Exception as err:  # the run's own errors, from the stack run() imported
             from buv.envs.tracking import NonFiniteStateError
             from buv.training.checkpoint import CheckpointError
-            from buv.training.loop import Interrupted, TrainingDiverged
+            from buv.training.loop import Interrupted, TrainingDiverged, aborted_by
 
+            if (signum := aborted_by()) is not None:  # whatever error the abort turned into
+                _interrupted(_Signalled(signum), run_dir, overrides)
+            if (interrupt := _interrupt_behind(err)) is not None:  # a library's clean-up
+                _interrupted(interrupt, run_dir, overrides)  # turned a Ctrl-C into this error
             if isinstance(err, (CheckpointError, RunDirBusy)):
                 _fail(f"error: {err}", 2, to_log=False)
             if isinstance(err, (TrainingDiverged, NonFiniteStateError)):
@@ -310,8 +314,6 @@ def _hydra_main():
             if isinstance(err, OSError):  # a full disk, a file-size limit, a dir made read-only
                 _fail(f"error: writing the run failed: {err}. Once that is fixed: "
                       f"{_state_of(run_dir, overrides)}", 1)
-            if (interrupt := _interrupt_behind(err)) is not None:  # a library's clean-up
-                _interrupted(interrupt, run_dir, overrides)  # turned a Ctrl-C into this error
             raise
         finally:
             if old_term is not None:

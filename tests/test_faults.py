@@ -230,3 +230,22 @@ def test_a_ctrl_c_inside_a_to_module_context_is_still_a_ctrl_c():
             raise KeyboardInterrupt
     assert isinstance(_interrupt_behind(caught.value), KeyboardInterrupt)
     assert _interrupt_behind(RuntimeError("unrelated")) is None
+
+
+def test_the_second_signal_of_a_stop_is_remembered_whatever_it_turns_into():
+    """The second Ctrl-C raises KeyboardInterrupt wherever the run is, and a checkpoint write it
+    interrupts reports a RuntimeError ("unexpected pos") instead: ``buv.train`` asks
+    ``aborted_by`` so that either way the command ends as interrupted (exit 130)."""
+    from buv.training import loop
+
+    found = signal.getsignal(signal.SIGINT)
+    stop = loop._StopRequest()
+    try:
+        stop._handle(signal.SIGINT, None)  # the first: stop after the batch in hand
+        assert loop.aborted_by() is None and stop.signum == signal.SIGINT
+        with pytest.raises(KeyboardInterrupt):
+            stop._handle(signal.SIGINT, None)  # the second: abort
+        assert loop.aborted_by() == signal.SIGINT
+    finally:
+        loop._ABORTS.clear()
+        signal.signal(signal.SIGINT, found)

@@ -66,6 +66,7 @@ class _StopRequest:
     def _handle(self, signum, frame):
         if self.signum is not None:
             signal.signal(signum, signal.SIG_DFL)
+            _ABORTS.append(signum)
             raise KeyboardInterrupt
         self.signum = signum
 
@@ -80,6 +81,17 @@ class _StopRequest:
     def __exit__(self, *exc):
         for s, h in self._old.items():
             signal.signal(s, h)
+
+
+_ABORTS: list[int] = []  # the second signals of a stop (see aborted_by)
+
+
+def aborted_by() -> int | None:
+    """The signal that aborted this process's run (a second Ctrl-C or SIGTERM while stopping), if
+    any. It raises KeyboardInterrupt wherever the run is, and what it interrupts may turn that into
+    another error (torch's checkpoint writer: "unexpected pos"; tensordict's ``to_module``: a
+    truth-value error), so the command asks here rather than trusting the exception's type."""
+    return _ABORTS[-1] if _ABORTS else None
 
 
 def train(cfg: TrainConfig, run_dir: str | Path, checkpoint: dict | None = None,
