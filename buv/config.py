@@ -168,7 +168,9 @@ class TrainConfig:
         return max(0, batches) * self.updates_per_batch
 
     def validate(self) -> None:
-        """Each section under its own key, then what ties sections together."""
+        """Each section under its own key, then what ties sections together, then the one
+        check that computes with torch (the starts see the target): a config error of the
+        first two kinds answers without importing torch."""
         integer("num_threads", self.num_threads, 1)
         integer("total_frames", self.total_frames, 1)
         integer("num_envs", self.num_envs, 1)
@@ -176,8 +178,9 @@ class TrainConfig:
               "cpu, cuda, cuda:<i> or mps")
         get_algorithm(self.algo.name).check(self.algo, "algo")  # of the entry algo.name names
         for key in ("model", "target_update", "exploration", "supervision", "pid",
-                    "replay", "collector", "eval", "logger", "checkpoint", "env"):
+                    "replay", "collector", "eval", "logger", "checkpoint"):
             getattr(self, key).validate(key)
+        self.env.validate("env", view=False)
         fpb = self.collector.frames_per_batch
         check("collector.frames_per_batch", fpb, fpb % self.num_envs == 0,
               f"a multiple of num_envs={self.num_envs}")
@@ -190,6 +193,7 @@ class TrainConfig:
               f"at {first} frames (more than collector.init_frames={self.collector.init_frames} "
               f"and at least algo.batch_size={self.algo.batch_size} transitions, in batches of "
               f"collector.frames_per_batch={fpb})")
+        self.env.validate_view("env")
 
 
 # --- loading ------------------------------------------------------------------------------------

@@ -28,6 +28,7 @@ from __future__ import annotations
 import logging
 import sys
 
+from buv.experiments.checkpoint_args import CheckpointLoadError
 from buv.experiments.eval_config import (
     CONTROLLERS,
     EvalError,
@@ -62,17 +63,19 @@ def _hydra_main():
 
     @hydra.main(version_base="1.3", config_path="pkg://buv.conf", config_name="eval")
     def main(cfg: DictConfig) -> None:
+        from buv.experiments.scenarios import ScenarioError
+
         try:
             run_cfg = load_eval_config(cfg)
-            run_cfg.validate()  # a bad value is refused before torch is imported
-        except ConfigError as err:
+            run_cfg.validate()  # a bad value, scenario name or path is refused before torch
+            run_cfg.scenario_list()
+            run_cfg.checkpoint_paths()
+        except (ConfigError, ScenarioError, CheckpointLoadError) as err:
             _refuse(err)
         # the config is valid: torch and the experiments from here on, torch's threads first
         import torch
 
-        from buv.experiments.controllers import CheckpointLoadError
         from buv.experiments.eval_run import evaluate
-        from buv.experiments.scenarios import ScenarioError
 
         torch.set_num_threads(int(cfg.get("num_threads", 1)))
         try:

@@ -39,14 +39,12 @@ from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+from buv.validation import PolicyLoadError
+
 __all__ = ["PolicyLoadError", "TrainedPolicy", "load_policy", "resolve_policy_file"]
 
 
 INT_DTYPES = (torch.uint8, torch.int8, torch.int16, torch.int32, torch.int64)
-
-
-class PolicyLoadError(ValueError):
-    """A checkpoint argument that cannot be turned into a policy (the message says why)."""
 
 
 class TrainedPolicy(TensorDictModuleBase):

@@ -19,11 +19,16 @@ import math
 from collections.abc import Collection
 from typing import Any
 
-__all__ = ["ConfigError", "check", "choice", "integer", "join", "number", "positive"]
+__all__ = ["ConfigError", "PolicyLoadError", "check", "choice", "integer", "join", "number", "positive"]
 
 
 class ConfigError(ValueError):
     """A configuration value that is not allowed; the message names the key."""
+
+
+class PolicyLoadError(ValueError):
+    """A checkpoint argument that cannot be turned into a policy (the message says why);
+    ``buv.load``'s, here so that a path can be refused without torch."""
 
 
 def join(prefix: str, name: str) -> str:

@@ -188,20 +188,22 @@ def test_the_floor_check_catches_a_back_import(tmp_path, module, source):
     assert _floor_violations(src, module)
 
 
-def test_the_schema_and_the_train_command_import_no_torch():
-    """``buv.config`` (the schema Hydra composes, completes and reports errors from) and the
-    module ``python -m buv.train`` runs import no torch, TensorDict or TorchRL: each section comes
-    from its package's torch-free config module (``buv.<package>.config``), the packages'
-    ``__init__`` import the rest on first use, and buv.train imports the loop once the config
-    is valid."""
+def test_the_schema_and_the_commands_import_no_torch():
+    """``buv.config`` (the schema Hydra composes, completes and reports errors from), the
+    modules ``python -m buv.train`` and ``buv.eval`` run, and what ``buv.eval`` checks before it
+    evaluates (the scenario names, the checkpoint paths, ``env_config``) import no torch,
+    TensorDict or TorchRL: each section comes from its package's torch-free config module
+    (``buv.<package>.config``), the packages' ``__init__`` import the rest on first use, and the
+    commands import the run once the config is valid."""
     heavy = ("torch", "tensordict", "torchrl")
-    code = ("import sys, buv.config, buv.train; "
+    code = ("import sys, buv.config, buv.train, buv.eval, buv.experiments.scenarios, "
+            "buv.experiments.checkpoint_args; from buv.envs import env_config; "
             f"print(' '.join(m for m in {heavy!r} if m in sys.modules))")
     proc = subprocess.run([sys.executable, "-c", code], cwd=BUV.parent, capture_output=True,
                           text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert proc.stdout.split() == [], (
-        f"importing buv.config / buv.train imports {proc.stdout.split()}: find the module with "
+        f"importing the schema or a command imports {proc.stdout.split()}: find the module with "
         "python -X importtime -c 'import buv.config' and make that import lazy")
 
 

@@ -131,10 +131,17 @@ TORCHLESS = ("import runpy, sys; sys.modules.update(torch=None, tensordict=None,
      "use +algo.gama=0.9\nKey 'gama' not in 'DDPGConfig'\n"),
     ("buv.train", ["algo.gamma=2"], 2, "error: algo.gamma=2.0 is not allowed: algo.gamma must be a "
      "finite number in (0, 1] (eq. 8)\n"),
+    ("buv.train", ["num_envs=3"], 2, "error: collector.frames_per_batch=256 is not allowed: "
+     "collector.frames_per_batch must be a multiple of num_envs=3\n"),  # a cross-section check
     ("buv.eval", ["episodes=abc"], 1, "Error merging override episodes=abc\nValue 'abc' of type "
      "'str' could not be converted to Integer\n"),
     ("buv.eval", ["pid.p_r=-1"], 1, "eval error: pid.p_r=-1.0 is not allowed: pid.p_r must be a "
      "finite number >= 0"),
+    ("buv.eval", ["scenarios=[nope]"], 1, "eval error: unknown scenario 'nope'; known scenarios: "
+     "static, line, random_walk, push, push_line, state_disturbance, control_disturbance, "
+     "perturbed (or 'all')\n"),
+    ("buv.eval", ["checkpoint=/no/such/run"], 1, "eval error: checkpoint='/no/such/run': no such "
+     "run dir or checkpoint file\n"),
 ])
 def test_config_errors_answer_before_torch_is_imported(tmp_path, module, args, code, expect):
     """A composition error (a wrong type, an unknown option or key: Hydra's message) and a value

@@ -1,10 +1,10 @@
 """TorchRL (and gymnasium) environments over the BUV simulator."""
 
-from buv.envs.config import EnvConfig
+from buv.envs.config import EnvConfig, env_config
 from buv.envs.task import PAPER_STARTS_MM, StartConfig, TaskConfig
 from buv.lazy import lazy_names
 
-_LAZY = {"env_config": "buv.envs.factory", "make_env": "buv.envs.factory",
+_LAZY = {"make_env": "buv.envs.factory",
          "mdp_transforms": "buv.envs.factory", "BUVTrackingEnv": "buv.envs.tracking"}
 
 

@@ -2,17 +2,14 @@
 
 from __future__ import annotations
 
-import copy
-import pickle
 from collections.abc import Mapping, Sequence
-from typing import Any
 
 import torch
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 from tensordict import TensorDict, TensorDictBase
 from torchrl.envs import Compose, RewardSum, Transform, TransformedEnv
 
-from buv.envs.config import EnvConfig
+from buv.envs.config import EnvConfig, env_config
 from buv.envs.tracking import BUVTrackingEnv
 from buv.seeding import RunSeeds
 from buv.transforms import (
@@ -24,70 +21,6 @@ from buv.transforms import (
     TrackingReward,
     TrackingState,
 )
-from buv.validation import ConfigError
-
-
-def _dotted_to_nested(overrides: Mapping[str, Any]) -> dict:
-    """``{"task.max_steps": 3, "task": {"lost_time": 1.0}}`` -> one nested dict, deep-merged (a
-    nested value and a dotted sibling under the same section both survive)."""
-    nested: dict = {}
-
-    def put(node: dict, parts: list[str], value: Any) -> None:
-        for p in parts[:-1]:
-            node = node.setdefault(p, {})
-            if not isinstance(node, dict):
-                raise ValueError(f"override {'.'.join(parts)!r} conflicts with a value at {p!r}")
-        last = parts[-1]
-        if isinstance(value, Mapping):
-            for k, v in value.items():
-                put(node.setdefault(last, {}), str(k).split("."), v)
-        else:
-            node[last] = value
-
-    for key, value in overrides.items():
-        put(nested, key.replace("__", ".").split("."), value)
-    return nested
-
-
-def env_config(cfg: EnvConfig | Mapping | DictConfig | None = None, **overrides) -> EnvConfig:
-    """An ``EnvConfig`` from defaults, an optional base config and overrides given as nested
-    dicts (``task={"max_steps": 100}``) or dotted keys (``**{"task.max_steps": 100}``, or
-    ``task__max_steps=100``). Unknown keys and wrong types fail here, naming the key."""
-    # OmegaConf's structured merge is most of a short run's start-up and a run asks for the same
-    # config several times (the training, validation and test envs): a checked config is kept by
-    # its value (pickled: every field, its type and its full contents), each caller gets a copy
-    key = _value_key(cfg, overrides)
-    if key is not None and key in _CHECKED:
-        return copy.deepcopy(_CHECKED[key])
-    schema = OmegaConf.structured(EnvConfig)
-    parts = [schema]
-    if cfg is not None:
-        parts.append(OmegaConf.structured(cfg) if isinstance(cfg, EnvConfig) else cfg)
-    if overrides:
-        parts.append(OmegaConf.create(_dotted_to_nested(overrides)))
-    try:
-        merged = OmegaConf.merge(*parts)
-    except Exception as err:  # omegaconf's errors name the full key
-        raise ConfigError(f"invalid env config: {err}") from err
-    out: EnvConfig = OmegaConf.to_object(merged)
-    out.validate()
-    if key is not None:
-        if len(_CHECKED) >= 64:
-            _CHECKED.pop(next(iter(_CHECKED)))
-        _CHECKED[key] = copy.deepcopy(out)
-    return out
-
-
-_CHECKED: dict[bytes, EnvConfig] = {}
-
-
-def _value_key(cfg, overrides: dict) -> bytes | None:
-    if isinstance(cfg, DictConfig):
-        return None
-    try:
-        return pickle.dumps((cfg, overrides))
-    except Exception:  # a value pickle cannot hold: checked each time
-        return None
 
 
 def _stream(seed: int | None, name: str) -> int | None:

@@ -7,13 +7,14 @@ sweep's raw results (``python -m buv.experiments.results``) are modules of their
 from buv.lazy import lazy_names
 
 _LAZY = {**{name: "buv.experiments.controllers" for name in (
-    "CheckpointLoadError", "Controller", "expand_checkpoints", "load_checkpoint_controller",
-    "pid_controller")},
+    "Controller", "load_checkpoint_controller", "pid_controller")},
+    **{name: "buv.experiments.checkpoint_args" for name in (
+        "CheckpointLoadError", "expand_checkpoints")},
     **{name: "buv.experiments.scenarios" for name in (
         "SCENARIOS", "Scenario", "ScenarioError", "condition_name", "get_scenario",
         "resolve_scenarios")}}
-# the scenarios and controllers pull in torch and the envs: imported on first use, so that
-# python -m buv.eval reads its config (buv.experiments.eval_config) without them
+# the controllers pull in torch and the envs: imported on first use, so that python -m
+# buv.eval reads its config (buv.experiments.eval_config) without them
 __getattr__ = lazy_names(__name__, _LAZY)
 
 __all__ = [

@@ -7,14 +7,14 @@ config it was trained with.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from buv.control import PIDConfig, make_pid
 from buv.envs import EnvConfig
-from buv.load import PolicyLoadError as CheckpointLoadError
+from buv.experiments.checkpoint_args import CheckpointLoadError, expand_checkpoints  # re-exported
 
 __all__ = ["CheckpointLoadError", "Controller", "expand_checkpoints", "load_checkpoint_controller",
            "pid_controller"]
@@ -52,35 +52,6 @@ def pid_controller(pid_cfg: PIDConfig | None = None, label: str = "pid",
 
 
 # --- checkpoints ---------------------------------------------------------------------------------
-def _is_run_dir(p: Path) -> bool:
-    return (p / "checkpoints").is_dir() or any(p.glob("*.pt"))
-
-
-def expand_checkpoints(paths: str | Sequence[str] | None) -> list[Path]:
-    """Checkpoint arguments -> paths: a run dir, a ``.pt`` file, or a sweep dir (expanded to its
-    run dirs, in job order). A path that does not exist fails here, naming it."""
-    if paths is None:
-        return []
-    if isinstance(paths, (str, Path)):
-        paths = [paths]
-    out: list[Path] = []
-    for raw in paths:
-        p = Path(str(raw)).expanduser()
-        if not p.exists():
-            raise CheckpointLoadError(f"checkpoint={str(raw)!r}: no such run dir or checkpoint file")
-        if p.is_dir() and not _is_run_dir(p):
-            runs = sorted((d for d in p.iterdir() if d.is_dir() and _is_run_dir(d)),
-                          key=lambda d: (not d.name.isdigit(), int(d.name) if d.name.isdigit() else 0, d.name))
-            if not runs:
-                raise CheckpointLoadError(
-                    f"checkpoint={str(raw)!r}: no checkpoint found: expected {p / 'checkpoints'}"
-                    " (a run dir of python -m buv.train), a .pt file, or a sweep dir of run dirs")
-            out.extend(runs)
-        else:
-            out.append(p)
-    return out
-
-
 def load_checkpoint_controller(path: str | Path, name: str = "best", label: str | None = None,
                                device: str = "cpu") -> Controller:
     """A trained actor (``buv.load_policy``: a run dir's ``best.pt``, else ``last.pt``;

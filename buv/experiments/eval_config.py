@@ -52,6 +52,24 @@ class EvalRunConfig:
             return [g]
         raise EvalError(f"gompertz={g!r} is not allowed: gompertz must be false, true or both")
 
+    def scenario_list(self) -> list:
+        """The scenarios named (``buv.experiments.scenarios``; an unknown name raises
+        ``ScenarioError`` listing the known ones)."""
+        from buv.experiments.scenarios import resolve_scenarios
+
+        s = self.scenarios
+        return resolve_scenarios(s if isinstance(s, str) else list(s))
+
+    def checkpoint_paths(self) -> list:
+        """The checkpoint files or run dirs named, a sweep dir expanded to its runs (a path that
+        does not exist raises ``CheckpointLoadError``)."""
+        from buv.experiments.checkpoint_args import expand_checkpoints
+
+        ck = self.checkpoint
+        if not ck:
+            return []
+        return expand_checkpoints([str(p) for p in ck] if isinstance(ck, (list, tuple)) else str(ck))
+
     def validate(self) -> None:
         """Each field by ``buv.validation`` (a bad value raises ``ConfigError`` naming its key)."""
         choice("controller", self.controller, CONTROLLERS)

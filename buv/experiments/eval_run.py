@@ -15,13 +15,12 @@ import torch
 from buv import evaluation
 from buv.experiments.controllers import (
     Controller,
-    expand_checkpoints,
     load_checkpoint_controller,
     pid_controller,
 )
 from buv.experiments.eval_config import EvalError, EvalRunConfig
 from buv.experiments.outputs import episode_rows, json_safe, per_start, write_csv
-from buv.experiments.scenarios import condition_name, flatten_overrides, resolve_scenarios
+from buv.experiments.scenarios import condition_name, flatten_overrides
 from buv.seeding import RunSeeds
 
 log = logging.getLogger("buv.eval")
@@ -39,9 +38,8 @@ def build_controllers(cfg: EvalRunConfig) -> list[Controller]:
         mode = "both" if cfg.checkpoint else "pid"
     ckpts = []
     if cfg.checkpoint:
-        ck = cfg.checkpoint
-        paths = expand_checkpoints([str(p) for p in ck] if isinstance(ck, (list, tuple)) else str(ck))
-        ckpts = [load_checkpoint_controller(p, cfg.checkpoint_name, device=cfg.device) for p in paths]
+        ckpts = [load_checkpoint_controller(p, cfg.checkpoint_name, device=cfg.device)
+                 for p in cfg.checkpoint_paths()]
         seen: dict[str, int] = {}
         for c in ckpts:  # unique labels
             k = seen.get(c.label, 0)
@@ -86,8 +84,7 @@ def evaluate(cfg: EvalRunConfig, out_dir: str | Path) -> dict:
     torch.set_num_threads(cfg.num_threads)
     cfg.validate()
     t0 = time.perf_counter()
-    scenarios = resolve_scenarios(list(cfg.scenarios) if not isinstance(cfg.scenarios, str)
-                                  else cfg.scenarios)
+    scenarios = cfg.scenario_list()
     controllers = build_controllers(cfg)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -24,8 +24,8 @@ from typing import Any
 
 from buv.envs import EnvConfig, env_config
 from buv.envs.task import PAPER_STARTS_MM
-from buv.sim.target import TargetConfig
-from buv.transforms import DisturbanceConfig
+from buv.sim.params import TargetConfig
+from buv.transforms.config import DisturbanceConfig
 
 FAR_STARTS_MM = [[800.0, 200.0], [800.0, -200.0]]  # Table III / Figs. 8-9's starts
 

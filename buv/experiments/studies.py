@@ -50,10 +50,9 @@ import pandas as pd
 import torch
 
 from buv import evaluation
+from buv.experiments.checkpoint_args import CheckpointLoadError, expand_checkpoints
 from buv.experiments.controllers import (
-    CheckpointLoadError,
     Controller,
-    expand_checkpoints,
     load_checkpoint_controller,
 )
 from buv.experiments.outputs import episode_rows, json_safe, write_csv
