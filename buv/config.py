@@ -193,6 +193,14 @@ class TrainConfig:
               f"at {first} frames (more than collector.init_frames={self.collector.init_frames} "
               f"and at least algo.batch_size={self.algo.batch_size} transitions, in batches of "
               f"collector.frames_per_batch={fpb})")
+        residual = self.env.residual.enabled
+        check("supervision.enabled", self.supervision.enabled, not (residual and self.supervision.enabled),
+              "false with env.residual.enabled=true (the env adds the PID's command to every "
+              "action: supervision=none)")
+        check("collector.init_policy", self.collector.init_policy,
+              not (residual and self.init_policy == "pid"),
+              "random or auto with env.residual.enabled=true (the PID's action as the correction "
+              "would double it)")
         self.env.validate_view("env")
 
 

@@ -142,6 +142,11 @@ def export_policy(checkpoint: str | Path, fmt: str = "onnx", gompertz_shaping: s
                           "auto (as the run trained), true or false")
     policy = load_policy(checkpoint, deterministic=True, name=checkpoint_name)
     cfg = policy.config
+    if cfg.env.residual.enabled:  # the network outputs a correction, not the fins' command
+        raise ExportError(f"checkpoint={str(checkpoint)!r}: its run trained with "
+                          "env.residual.enabled=true, so its network is a correction to the PID "
+                          "of eq. 17, not a controller alone; exporting the PID beside it is "
+                          "not supported")
     shaped = cfg.env.shaping.gompertz if gompertz_shaping == "auto" else gompertz_shaping
     module = sensor_policy(policy, shaped)
     out = (Path(policy.info["run_dir"]) / "export" / f"policy{SUFFIX[fmt]}" if out is None

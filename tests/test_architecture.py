@@ -17,10 +17,10 @@ FOUNDATION = {"lazy", "seeding", "validation"}  # import nothing from buv; anyon
 # A lower layer and the packages it may import (besides itself and FOUNDATION).
 ALLOWED = {
     "sim": set(),
-    "transforms": {"sim"},
+    "control": {"sim"},
+    "transforms": {"sim", "control"},  # control: the residual action space's PID
     "envs": {"sim", "transforms"},
     "evaluation": {"sim", "envs"},
-    "control": {"sim", "envs"},  # envs: TaskConfig, a type annotation of make_pid
     "models": set(),
     "algorithms": {"models"},
     "policy": set(),

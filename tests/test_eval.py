@@ -356,3 +356,32 @@ def test_checkpoint_eval_on_a_real_sweep(tiny_sweep, tmp_path):
         r = res["conditions"]["static"]["starts"][label]
         assert r["episodes"] == 4 and (r["cumulative_reward"] is None or math.isfinite(
             r["cumulative_reward"]))
+
+
+def test_a_residual_run_evaluates_beside_the_pid_alone_and_does_not_export(trained_run, tmp_path):
+    """A run trained with ``env.residual.enabled=true`` is evaluated in its own env (the PID plus
+    its correction), while the PID baseline beside it runs without the residual PID under it:
+    its row is the PID-alone evaluation's to the digit (and the training loop's validation of the
+    PID is a plain run's). Its network alone is no controller, so
+    ``buv-export`` refuses it, saying why."""
+    from conftest import metrics_rows, tiny_run_overrides
+
+    from buv.export import ExportError, export_policy
+
+    run = trained_run(*tiny_run_overrides("ddpg", "none"), "env.residual.enabled=true")
+    plain = trained_run(*tiny_run_overrides("ddpg", "none"))  # test_video's run, shared
+    pid_cols = [{k: v for k, v in r.items() if k.startswith("pid/") and v} for r in
+                (metrics_rows(d)[0] for d in (run, plain))]
+    assert pid_cols[0] and pid_cols[0] == pid_cols[1]  # the training's PID baseline, too
+    kw = {"scenarios": ["static"], "episodes": 1, "max_steps": 40, "test_starts": 4,
+          "plots": False}
+    both = evaluate(EvalRunConfig(controller="both", checkpoint=str(run), **kw), tmp_path / "b")
+    alone = evaluate(EvalRunConfig(controller="pid", **kw), tmp_path / "p")
+    cond, ref = both["conditions"]["static"], alone["conditions"]["static"]
+    labels = set(cond["test"])
+    assert len(labels) == 2 and "pid" in labels
+    for set_name in ("starts", "test"):
+        assert cond[set_name]["pid"] == ref[set_name]["pid"]
+    with pytest.raises(ExportError, match=r"env.residual.enabled=true, so its network is a "
+                                          r"correction to the PID"):
+        export_policy(run, out=tmp_path / "policy.onnx")

@@ -160,3 +160,80 @@ def test_metrics_count_control_steps_and_hold():
     assert root["reached"].item()
     assert root["steps_to_reach"].item() == 2
     assert root["steps_in_tolerance"].item() == 2
+
+
+# --- the residual action space (env.residual) -----------------------------------------------------
+def _pid_rollout(steps, **env_kw):
+    from buv.control import make_pid
+    from buv.envs import env_config
+
+    ec = env_config(None, **env_kw)
+    pid = make_pid(None, ec.sim, ec.task, out_key="action")
+    env = buv.make_env(8, cfg=ec, seed=3, transforms=[pid.make_primer()])
+    return env.rollout(steps, pid, break_when_any_done=False)
+
+
+def _zero(td):
+    return td.set("action", torch.zeros(*td.batch_size, 2))
+
+
+def test_residual_with_a_zero_action_is_the_pid_bit_for_bit_across_resets():
+    """A zero correction executes the PID of eq. 17 exactly: the same fin commands and rewards
+    as the PID baseline on the same starts, through the resets of 40-step episodes (the PID's
+    integrals and previous errors restart with each episode, as the baseline's primer does)."""
+    kw = {"task": {"max_steps": 40, "start": {"mode": "random"}}}
+    ref = _pid_rollout(130, **kw)
+    env = buv.make_env(8, seed=3, residual={"enabled": True}, **kw)
+    got = env.rollout(130, _zero, break_when_any_done=False)
+    assert ref["next", "done"].any(1).all()  # every vehicle was reset at least once
+    assert torch.equal(got["next", "fin_command"], ref["next", "fin_command"])
+    assert torch.equal(got["next", "reward"], ref["next", "reward"])
+    assert torch.equal(got["action"], torch.zeros_like(got["action"]))  # the agent's action is kept
+
+
+def test_residual_adds_the_scaled_correction_and_clips_then_the_shaping_acts_on_the_sum():
+    from buv.control import make_pid
+    from buv.envs import env_config
+
+    ec = env_config(None, residual={"enabled": True, "scale": 0.5}, shaping={"gompertz": True})
+    env = buv.make_env(3, cfg=ec, seed=0)
+    td = env.reset()
+    pid = make_pid(None, ec.sim, ec.task)
+    pid_action, _ = pid.control(td["target_body"], torch.zeros(3, pid.state_dim))
+    action = torch.tensor([[1.0, -1.0], [0.2, 0.4], [-1.0, 1.0]])
+    out = env.step(td.set("action", action.clone()))
+    expected = gompertz((pid_action + 0.5 * action).clamp(-1, 1))
+    torch.testing.assert_close(out["next", "fin_command"], expected)
+    torch.testing.assert_close(out["action"], action)
+
+
+def test_residual_state_is_zeroed_only_for_the_vehicles_reset():
+    from buv.transforms import ResidualPID
+
+    env = buv.make_env(4, seed=0, residual={"enabled": True})
+    td = env.reset()
+    for _ in range(3):
+        td = env.step(_zero(td))["next"]
+    (res,) = [t for t in env.transform if isinstance(t, ResidualPID)]
+    before = res.state.clone()
+    assert (before[:, 4] == 1).all()  # has_prev after the first step
+    mask = torch.tensor([True, False, True, False])
+    env.reset(TensorDict({"_reset": mask[:, None]}, [4]))
+    assert torch.equal(res.state[mask], torch.zeros_like(res.state[mask]))
+    assert torch.equal(res.state[~mask], before[~mask])
+
+
+def test_residual_refuses_the_pid_as_supervisor_or_warm_up_and_the_baseline_runs_without_it():
+    from buv import compose_config as compose
+    from buv.envs import env_config
+    from buv.experiments.controllers import pid_controller
+    from buv.validation import ConfigError
+
+    with pytest.raises(ConfigError, match=r"supervision.enabled=True is not allowed: "
+                                          r"supervision.enabled must be false with env.residual"):
+        compose(["env.residual.enabled=true"])
+    with pytest.raises(ConfigError, match=r"collector.init_policy='pid' is not allowed"):
+        compose(["env.residual.enabled=true", "supervision=none", "collector.init_policy=pid"])
+    assert compose(["env.residual.enabled=true", "supervision=none"]).env.residual.enabled
+    ec = env_config(None, residual={"enabled": True})
+    assert not pid_controller(base_env=ec).base_env.residual.enabled and ec.residual.enabled

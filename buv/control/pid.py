@@ -43,7 +43,6 @@ from buv.control.config import GAIN_NAMES, WEIGHT_NAMES, PIDConfig
 from buv.sim.frames import ssa
 
 if TYPE_CHECKING:
-    from buv.envs.task import TaskConfig
     from buv.sim.params import SimConfig
 
 STATE_DIM = 5  # int_dpsi, int_dx, prev_dpsi, prev_dx, has_prev
@@ -155,11 +154,11 @@ class PIDSupervisor(TensorDictModuleBase):
                                 default_value=0.0, expand_specs=True)
 
 
-def make_pid(config: PIDConfig | None, sim: SimConfig, task: TaskConfig, *,
+def make_pid(config: PIDConfig | None, sim: SimConfig, task, *,
              out_key: NestedKey = "pid_action", gains: torch.Tensor | None = None
              ) -> PIDSupervisor:
-    """The eq. 17 supervisor for the env that ``sim`` and ``task`` configure: its control period
-    and its workspace centre P_c. ``out_key="action"`` makes it a complete policy (the PID
+    """The eq. 17 supervisor for the env that ``sim`` and ``task`` (the env's ``TaskConfig``; the
+    control layer sits below the envs) configure: its control period and its workspace centre P_c. ``out_key="action"`` makes it a complete policy (the PID
     baseline); ``gains`` as in ``PIDSupervisor``."""
     return PIDSupervisor(config, sim.control_dt, task.workspace_center, out_key=out_key,
                          gains=gains)

@@ -14,7 +14,13 @@ from omegaconf import DictConfig, OmegaConf
 
 from buv.envs.task import TaskConfig, check_starts_in_view
 from buv.sim.params import SimConfig
-from buv.transforms.config import DisturbanceConfig, ObservationConfig, RewardConfig, ShapingConfig
+from buv.transforms.config import (
+    DisturbanceConfig,
+    ObservationConfig,
+    ResidualConfig,
+    RewardConfig,
+    ShapingConfig,
+)
 from buv.validation import ConfigError, join
 
 
@@ -28,6 +34,7 @@ class EnvConfig:
     reward: RewardConfig = field(default_factory=RewardConfig)
     shaping: ShapingConfig = field(default_factory=ShapingConfig)
     disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
+    residual: ResidualConfig = field(default_factory=ResidualConfig)
 
     def validate(self, prefix: str = "", *, view: bool = True) -> None:
         """Every section (keys under ``prefix``: "" for ``make_env``'s keyword arguments, "env"
@@ -40,6 +47,7 @@ class EnvConfig:
         self.reward.validate(join(prefix, "reward"))
         self.shaping.validate(join(prefix, "shaping"))
         self.disturbance.validate(join(prefix, "disturbance"))
+        self.residual.validate(join(prefix, "residual"))
         push = self.disturbance.push
         self.sim.validate(join(prefix, "sim"), *((push.force, push.moment) if push.enabled
                                                  else (0.0, 0.0)))
@@ -48,6 +56,16 @@ class EnvConfig:
 
     def validate_view(self, prefix: str = "") -> None:
         check_starts_in_view(self.task.start, self.sim.camera, join(prefix, "task.start"))
+
+
+def controller_env(cfg: EnvConfig) -> EnvConfig:
+    """The env a complete controller (the PID baseline) runs in: ``cfg`` without the residual
+    action space, whose PID would add its command to the controller's own."""
+    if not cfg.residual.enabled:
+        return cfg
+    out = copy.deepcopy(cfg)
+    out.residual.enabled = False
+    return out
 
 
 def _dotted_to_nested(overrides: Mapping[str, Any]) -> dict:
@@ -113,4 +131,4 @@ def _value_key(cfg, overrides: dict) -> bytes | None:
         return None
 
 
-__all__ = ["EnvConfig", "env_config"]
+__all__ = ["EnvConfig", "controller_env", "env_config"]

@@ -16,6 +16,7 @@ from buv.transforms import (
     ControlDisturbance,
     GompertzShaping,
     RandomPush,
+    ResidualPID,
     StateDisturbance,
     TrackingMetrics,
     TrackingReward,
@@ -30,7 +31,8 @@ def _stream(seed: int | None, name: str) -> int | None:
 def mdp_transforms(cfg: EnvConfig, seed: int | None = None) -> list[Transform]:
     """The transforms of the paper's MDP, in the order they must run (see each docstring):
     reward on the true state, then the state disturbance, then the observation; on the action
-    side the shaping acts first, then the control disturbance, then pushes. Each disturbance
+    side the residual PID acts first (``env.residual``: the agent's action is a correction to
+    it), then the shaping, then the control disturbance, then pushes. Each disturbance
     draws from its own stream of ``seed`` (``buv.seeding``; its ``stream`` attribute names it)."""
     task = cfg.task
     p_c, tol = task.workspace_center, task.tolerance
@@ -46,6 +48,8 @@ def mdp_transforms(cfg: EnvConfig, seed: int | None = None) -> list[Transform]:
         ts.append(ControlDisturbance(d.control, seed=_stream(seed, ControlDisturbance.stream)))
     if cfg.shaping.gompertz:
         ts.append(GompertzShaping(cfg.shaping))
+    if cfg.residual.enabled:  # last, so it acts first: the shaping acts on the PID + correction
+        ts.append(ResidualPID(cfg.residual, cfg.sim.control_dt, p_c))
     ts.append(RewardSum(in_keys=["reward"], out_keys=["episode_reward"]))
     return ts
 

@@ -14,6 +14,7 @@ from typing import Any
 
 from buv.control import PIDConfig, make_pid
 from buv.envs import EnvConfig
+from buv.envs.config import controller_env
 from buv.experiments.checkpoint_args import CheckpointLoadError, expand_checkpoints  # re-exported
 
 __all__ = ["CheckpointLoadError", "Controller", "expand_checkpoints", "load_checkpoint_controller",
@@ -48,6 +49,7 @@ def pid_controller(pid_cfg: PIDConfig | None = None, label: str = "pid",
         pid = make_pid(pid_cfg, env_cfg.sim, env_cfg.task, out_key="action")
         return pid, [pid.make_primer()]
 
+    base_env = None if base_env is None else controller_env(base_env)  # no residual PID under it
     return Controller(label, "pid", build, base_env, {"gains": pid_cfg.to_dict()})
 
 

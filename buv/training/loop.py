@@ -19,6 +19,7 @@ from buv import evaluation
 from buv.algorithms import Learner, get_algorithm
 from buv.config import TrainConfig, to_container
 from buv.control import make_pid
+from buv.envs.config import controller_env
 from buv.policy import make_exploration_policy
 from buv.replay import STEPS_KEY, make_n_step, make_replay_buffer
 from buv.seeding import RunSeeds
@@ -127,7 +128,8 @@ def train(cfg: TrainConfig, run_dir: str | Path, checkpoint: dict | None = None,
     pid_eval = None
     if cfg.eval.enabled and cfg.eval.pid_baseline:  # the PID on the same validation set
         baseline = make_pid(cfg.pid, cfg.env.sim, cfg.env.task, out_key="action")
-        pid_eval = validate(baseline, transforms=[baseline.make_primer()])[1]
+        pid_eval = validate(baseline, transforms=[baseline.make_primer()],
+                            env_cfg=evaluation.random_starts(controller_env(cfg.env)))[1]
     config = to_container(cfg)  # the run's config as saved, logged and named (once: it is slow)
     counters = {"frames": 0, "episodes": 0, "wall_time": 0.0, "best_score": None,
                 "run_name": run_name(default_name(cfg), config, run_dir)}

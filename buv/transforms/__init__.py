@@ -6,6 +6,7 @@ from buv.transforms.config import (
     DisturbanceConfig,
     ObservationConfig,
     PushConfig,
+    ResidualConfig,
     RewardConfig,
     ShapingConfig,
     StateDisturbanceConfig,
@@ -16,7 +17,7 @@ _LAZY = {"ControlDisturbance": "buv.transforms.disturbance",
          "StateDisturbance": "buv.transforms.disturbance",
          "TrackingMetrics": "buv.transforms.metrics", "TrackingReward": "buv.transforms.reward",
          "GompertzShaping": "buv.transforms.shaping", "gompertz": "buv.transforms.shaping",
-         "round_half_away": "buv.transforms.shaping", "TrackingState": "buv.transforms.state",
+         "round_half_away": "buv.transforms.shaping", "ResidualPID": "buv.transforms.residual", "TrackingState": "buv.transforms.state",
          "tracking_state": "buv.transforms.state"}
 
 
@@ -27,7 +28,7 @@ __getattr__ = lazy_names(__name__, _LAZY)
 
 __all__ = [
     "ControlDisturbance", "ControlDisturbanceConfig", "DisturbanceConfig", "GompertzShaping",
-    "ObservationConfig", "PushConfig", "RandomPush", "RewardConfig", "ShapingConfig",
+    "ObservationConfig", "PushConfig", "RandomPush", "ResidualConfig", "ResidualPID", "RewardConfig", "ShapingConfig",
     "StateDisturbance", "StateDisturbanceConfig", "TrackingMetrics", "TrackingReward",
     "TrackingState", "gompertz", "round_half_away", "tracking_state",
 ]

@@ -1,11 +1,12 @@
 """The MDP transforms' part of the training schema (``env.observation``, ``env.reward``,
-``env.shaping``, ``env.disturbance``), apart from the transforms so that ``buv.config`` is built
+``env.shaping``, ``env.disturbance``, ``env.residual``), apart from the transforms so that ``buv.config`` is built
 without torch."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from buv.control.config import PIDConfig
 from buv.validation import check, integer, join, number, positive
 
 STATE_SIZE = 6  # |s| of eq. 6: [D, dx, dy, dpsi, u, r]
@@ -69,6 +70,21 @@ class ShapingConfig:
     def validate(self, prefix: str = "shaping") -> None:
         for name in ("k", "a", "b", "quantum"):
             positive(join(prefix, name), getattr(self, name))
+
+
+@dataclass
+class ResidualConfig:
+    """A residual action space (ours, not the paper's): the agent's action is a correction to the
+    PID of eq. 17, which runs inside the env on the observed target. The executed fin command is
+    ``clip(pid + scale * action, -1, 1)``; with a zero action the vehicle is the PID's."""
+
+    enabled: bool = False  # add the PID's command to the agent's action
+    scale: float = 1.0  # the correction's range: scale * action, action in [-1, 1]
+    pid: PIDConfig = field(default_factory=PIDConfig)  # the gains of the PID inside the env
+
+    def validate(self, prefix: str = "residual") -> None:
+        positive(join(prefix, "scale"), self.scale)
+        self.pid.validate(join(prefix, "pid"))
 
 
 def _validate_event(prefix: str, cfg) -> None:
@@ -144,4 +160,5 @@ class DisturbanceConfig:
 
 
 __all__ = ["STATE_SIZE", "ControlDisturbanceConfig", "DisturbanceConfig", "ObservationConfig",
-           "PushConfig", "RewardConfig", "ShapingConfig", "StateDisturbanceConfig"]
+           "PushConfig", "ResidualConfig", "RewardConfig", "ShapingConfig",
+           "StateDisturbanceConfig"]

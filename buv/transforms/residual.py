@@ -1,0 +1,57 @@
+"""``ResidualPID``: the agent's action as a correction to the PID of eq. 17 (ours, not the paper's).
+
+    executed = clip(pid(target_body) + scale * action, -1, 1)
+
+The paper's supervisor hands the PID's action to the agent with a decaying probability; here the
+PID acts on every step and the agent learns what to add, so a policy that outputs zeros is the
+PID, and what the agent learns is what the PID lacks (a moving target's feed-forward, a push's
+rejection). The PID runs on the observed ``target_body`` (after a state disturbance, as the PID
+baseline sees it), its integrals and previous errors held per vehicle in the transform and zeroed
+at each (partial) reset, the PID baseline's state semantics. The rollout keeps the agent's action
+under ``action``; the env reports the executed command as ``fin_command``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.envs import Transform
+
+from buv.control.pid import PIDSupervisor
+from buv.transforms._common import reset_mask
+from buv.transforms.config import ResidualConfig
+
+
+class ResidualPID(Transform):
+    """Adds the PID's fin command to the agent's ``action`` before the env executes it (an inverse,
+    i.e. action, transform: last in a Compose, so that it acts first and the shaping and the
+    control disturbance act on the sum)."""
+
+    def __init__(self, cfg: ResidualConfig, control_dt: float, workspace_center: Sequence[float],
+                 action_key: str = "action"):
+        super().__init__(in_keys_inv=[action_key], out_keys_inv=[action_key])
+        self.pid = PIDSupervisor(cfg.pid, control_dt, workspace_center)
+        self.scale = float(cfg.scale)
+        self.state: torch.Tensor | None = None  # [N, state_dim]: the PID's memory per vehicle
+
+    def _inv_call(self, tensordict: TensorDictBase) -> TensorDictBase:
+        tb = tensordict.get("target_body")
+        if self.state is None or self.state.shape[:-1] != tb.shape[:-1]:
+            self.state = torch.zeros(*tb.shape[:-1], self.pid.state_dim, dtype=tb.dtype,
+                                     device=tb.device)
+        pid_action, self.state = self.pid.control(tb, self.state)
+        key = self.in_keys_inv[0]
+        action = tensordict.get(key)
+        tensordict.set(key, (pid_action + self.scale * action).clamp(-1.0, 1.0))
+        return tensordict
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        if self.state is not None:
+            mask = reset_mask(tensordict, tensordict_reset.batch_size, self.state.device)
+            self.state = self.state.masked_fill(mask.reshape(*mask.shape, 1), 0.0)
+        return tensordict_reset
+
+
+__all__ = ["ResidualPID"]
