@@ -212,14 +212,14 @@ def test_every_committed_run_is_the_configuration_it_is_filed_under(key: str):
     """Its overrides compose, under today's presets, to the config it was trained with: a run of a
     preset redefined since (methods 4 and 5 before method 3's periods) cannot pass as the new one.
     One composition per configuration; its other seeds must differ from the first in seed only."""
-    from buv.experiments.results import IGNORED_KEYS
+    from buv.experiments.results import _resolved
 
     first, *others = COMMITTED[key]
     check_relabel(first, key.split(": ", 1)[1].split())
 
-    def config(run: Path) -> dict:
-        cfg = yaml.safe_load((run / ".hydra" / "config.yaml").read_text())
-        return {k: v for k, v in cfg.items() if k not in ("seed", *IGNORED_KEYS)}
+    def config(run: Path) -> dict:  # through the schema: a key added since reads its default
+        cfg = _resolved(yaml.safe_load((run / ".hydra" / "config.yaml").read_text()))
+        return {k: v for k, v in cfg.items() if k != "seed"}
 
     for run in others:
         assert config(run) == config(first), run

@@ -212,17 +212,16 @@ def _beats_pid(by: dict, algos: list[str], seed: int) -> Claim:
 
 def _table2(root: Path, seed: int) -> list[Claim]:
     groups = groups_of(find_runs(root / "table2"))
-    first = " target_update=periodic"
 
-    def method(i: int) -> list[Run]:
-        label = f"+table2_method=method{i}" + (first if i in (4, 5) else "")
+    def method(i: int) -> list[Run]:  # methods 4 and 5 as Table I defines them (FA = 10, FQ = 1)
+        label = f"+table2_method=method{i}"
         if label not in groups:
             raise ReportError(f"{root / 'table2'}: no runs of {label!r} (found {sorted(groups)})")
         return groups[label]
 
     m = {i: method(i) for i in range(1, 6)}
-    first_def = ("methods 4 and 5 as first run: periodic targets at the default FA = 2, not "
-                 "method 3's FA = 10 (their rerun is outstanding)")
+    first_def = ("methods 4 and 5 with method 3's asynchronous targets (FA = 10, FQ = 1), as "
+                 "Table I gives them (their first run at periodic FA = 2 is in the Table II report)")
     best = []
     for other in (4, 3, 2, 1):
         best += [_diff(f"5-{other} reward", m[5], m[other], "cumulative_reward", +1, "{:+.1f}", seed),
@@ -249,8 +248,9 @@ def _table2(root: Path, seed: int) -> list[Claim]:
             _faster(sup, unsup, seed),
             _diff("reward", sup, unsup, "cumulative_reward", +1, "{:+.1f}", seed),
             _diff("steps", sup, unsup, "control_steps", -1, "{:+.1f}", seed)],
-        note="Against method 3 alone the supervised methods do not separate (Table II report: "
-             "raw p 0.056-0.151 for reward)").adjust())
+        note="Against method 3 alone each supervised method gains reward and steps at raw p "
+             "0.008-0.016 (Table II report), which does not stand after Holm over that report's "
+             "family").adjust())
     return claims
 
 

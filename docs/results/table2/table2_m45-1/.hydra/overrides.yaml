@@ -1,0 +1,4 @@
+- experiment=table2
+- +table2_method=method5
+- seed=1
+- resume=runs/table2_m45/1

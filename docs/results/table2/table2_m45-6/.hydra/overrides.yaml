@@ -1,0 +1,3 @@
+- experiment=table2
+- +table2_method=method4
+- seed=1
