@@ -28,7 +28,7 @@ GROUPS = {
     "logger": ["wandb", "csv", "tensorboard", "none"],
     "sim": ["default"],
     "experiment": ["method1", "method2", "method3", "method4", "method5", "paper",
-                   "table2", "fig7", "table3", "section7", "robust"],
+                   "table2", "fig7", "table3", "section7", "robust", "residual"],
 }
 
 

@@ -1,6 +1,6 @@
 """TorchRL (and gymnasium) environments over the BUV simulator."""
 
-from buv.envs.config import EnvConfig, env_config
+from buv.envs.config import EnvConfig, controller_env, env_config
 from buv.envs.task import PAPER_STARTS_MM, StartConfig, TaskConfig
 from buv.lazy import lazy_names
 
@@ -15,5 +15,5 @@ __getattr__ = lazy_names(__name__, _LAZY)
 
 __all__ = [
     "BUVTrackingEnv", "EnvConfig", "PAPER_STARTS_MM", "StartConfig", "TaskConfig",
-    "env_config", "make_env", "mdp_transforms",
+    "controller_env", "env_config", "make_env", "mdp_transforms",
 ]
