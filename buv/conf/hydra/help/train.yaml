@@ -23,9 +23,10 @@ template: |-
     disturbance=none | state | control | push | mixed   disturbances of section VII (-> env.disturbance)
     logger=wandb | csv | tensorboard | none  where metrics go (wandb offline); metrics.csv always
     sim=default                              the plant's parameters (-> env.sim, buv/sim/params.py)
-    experiment=method1..method5 | paper | table2 | fig7 | table3 | section7 | robust
-                                             the paper's presets, and robust: one policy for every
-                                             scenario (buv/conf/experiment/, docs/experiments.md)
+    experiment=method1..method5 | paper | table2 | fig7 | table3 | section7 | robust | residual
+                                             the paper's presets; robust: one policy for every
+                                             scenario; residual: robust as a correction to the PID
+                                             (buv/conf/experiment/, docs/experiments.md)
     hydra/launcher=local | basic | joblib | submitit_local | slurm | ray     where a sweep's jobs run
     hydra/sweeper=basic | lr_search          grid sweep, or an Optuna search (the [optuna] extra)
 
