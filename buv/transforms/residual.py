@@ -26,8 +26,9 @@ from buv.transforms.config import ResidualConfig
 
 class ResidualPID(Transform):
     """Adds the PID's fin command to the agent's ``action`` before the env executes it (an inverse,
-    i.e. action, transform: last in a Compose, so that it acts first and the shaping and the
-    control disturbance act on the sum)."""
+    i.e. action, transform: after the other action transforms in a Compose, whose inverses run
+    from the end, so that it acts first and the shaping and the control disturbance act on the
+    sum)."""
 
     def __init__(self, cfg: ResidualConfig, control_dt: float, workspace_center: Sequence[float],
                  action_key: str = "action"):
