@@ -45,12 +45,15 @@ def _resample(arrays: Sequence[np.ndarray], reps: int) -> list[np.ndarray]:
     with replacement independently at every other index (rliable's ``StratifiedBootstrap``, or
     its ``StratifiedIndependentBootstrap`` for several arrays, which draws them in turn per
     resample)."""
-    if len(arrays) == 1:
-        draws = [np.random.randint(0, arrays[0].shape[0], (reps, *arrays[0].shape))]
-    else:
-        per_rep = [[np.random.choice(a.shape[0], a.shape, replace=True) for a in arrays]
-                   for _ in range(reps)]
-        draws = [np.stack(d) for d in zip(*per_rep, strict=True)]
+    # rliable's draws, resample after resample and array after array, are one legacy ``randint``
+    # per element in that order (each a masked rejection on its own bound): one call with each
+    # element's bound as an array reads the same stream, without a Python call per resample.
+    sizes = [a.size for a in arrays]
+    bounds = np.concatenate([np.full(s, a.shape[0]) for a, s in zip(arrays, sizes, strict=True)])
+    flat = np.random.randint(0, np.broadcast_to(bounds, (reps, bounds.size)))
+    ends = np.cumsum(sizes)
+    draws = [flat[:, end - s:end].reshape(reps, *a.shape)
+             for a, s, end in zip(arrays, sizes, ends, strict=True)]
     return [np.take_along_axis(np.broadcast_to(a, (reps, *a.shape)), idx, axis=1)
             for a, idx in zip(arrays, draws, strict=True)]
 
