@@ -8,7 +8,9 @@ pipes as its stdin/stdout/stderr, the test's environment, working directory, arg
 disposition, then runs the module as ``__main__`` with ``runpy`` (what ``-m`` does) and ends
 through the interpreter's own shutdown, so exit codes, tracebacks, ``atexit`` and a
 KeyboardInterrupt's exit by signal are those of a real process. A fork copies threads' locks but
-not the threads, so the server refuses to serve if its imports started a thread.
+not the threads, so the server refuses to serve if its imports started a thread. The preloaded
+objects are frozen out of the garbage collector's reach (``gc.freeze``) before the first fork,
+so that a child's collections do not write to, and so copy, the pages it shares with the server.
 
 The test side gets a ``ForkedProcess`` with the part of ``subprocess.Popen`` the tests use
 (``pid`` is the child's own, so signals go straight to it). The child is the server's child, not
@@ -24,6 +26,7 @@ plain subprocesses, for when a fork is suspected).
 from __future__ import annotations
 
 import array
+import gc
 import io
 import json
 import os
@@ -86,6 +89,11 @@ def serve(path: str) -> None:
             importlib.import_module(name)
         except ImportError:
             pass
+    # Into the permanent generation: a child's collections, and its interpreter's shutdown, then
+    # leave the preloaded heap alone instead of touching every object's header and so copying
+    # the server's ~850 MB page by page (1.3 s of each launch went there; docs/performance.md).
+    gc.collect()
+    gc.freeze()
     threads = os.listdir("/proc/self/task")
     if len(threads) > 1:
         print(f"threaded: {len(threads)} threads after the imports", flush=True)
