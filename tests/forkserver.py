@@ -5,10 +5,12 @@ before the command did anything; ~150 launches made that most of the suite. Here
 process per test worker imports those libraries once (and nothing of buv), then forks a child per
 command. The child becomes what ``python -m`` would have made of the command: it takes the test's
 pipes as its stdin/stdout/stderr, the test's environment, working directory, argv and SIGINT
-disposition, then runs the module as ``__main__`` with ``runpy`` (what ``-m`` does) and ends
-through the interpreter's own shutdown, so exit codes, tracebacks, ``atexit`` and a
-KeyboardInterrupt's exit by signal are those of a real process. A fork copies threads' locks but
-not the threads, so the server refuses to serve if its imports started a thread. The preloaded
+disposition, then runs the module as ``__main__`` with ``runpy`` (what ``-m`` does). A command
+that raises ends through the interpreter's own shutdown, so its traceback, exit status and a
+KeyboardInterrupt's exit by signal are those of a real process; one that returns or calls
+``sys.exit`` ends as that shutdown does, less its teardown of every module (``_exit``). A fork
+copies threads' locks but not the threads, so the server refuses to serve if its imports started
+a thread. The preloaded
 objects are frozen out of the garbage collector's reach (``gc.freeze``) before the first fork,
 so that a child's collections do not write to, and so copy, the pages it shares with the server.
 
@@ -77,7 +79,37 @@ def _child(request: dict, fds: list[int]) -> None:
     sys.path[:] = [os.getcwd(), *(p for p in sys.path[1:] if p != str(Path(__file__).parent))]
     import runpy
 
-    runpy.run_module(request["module"], run_name="__main__", alter_sys=True)
+    try:
+        runpy.run_module(request["module"], run_name="__main__", alter_sys=True)
+        code = 0
+    except SystemExit as e:  # as the interpreter reads it: None is 0, a non-integer is printed
+        code = e.code
+        if code is None:
+            code = 0
+        elif not isinstance(code, int):
+            print(code, file=sys.stderr)
+            code = 1
+    _exit(code)  # any other exception: the interpreter's own traceback, exit status and signal
+
+
+def _exit(code: int) -> None:
+    """End a command that finished or called ``sys.exit``, as the interpreter's shutdown does up
+    to its last step: wait for the non-daemon threads, run the ``atexit`` handlers (logging,
+    wandb, multiprocessing, ``weakref.finalize``), flush stdout and stderr. The last step, tearing
+    down every module, is skipped: it would write to each preloaded object, copying the pages the
+    child shares with the server (0.5 s a launch), and nothing of a command's output is left to
+    it."""
+    import atexit
+    import threading
+
+    threading._shutdown()
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            code = code or 120  # what the interpreter returns when the final flush fails
+    os._exit(code & 0xFF)
 
 
 def serve(path: str) -> None:
