@@ -61,12 +61,16 @@ def test_bench_solve_runs_and_censors_the_unsolved(capsys):
 
 
 @pytest.mark.parametrize("defaults", [True, False])
-def test_sb3_solve_run_evaluates_with_buvs_evaluation(defaults):
+def test_sb3_solve_run_evaluates_with_buvs_evaluation(defaults, tmp_path, monkeypatch):
     pytest.importorskip("stable_baselines3")
+    import tempfile
+
     from buv.bench.solve import sb3_time_to_solve
 
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # where SB3's own logger writes
     outcome = sb3_time_to_solve("td3", 0, 260, defaults, ["eval.interval_frames=130"])
     assert not outcome.solved and outcome.frames == 260 and outcome.seconds > 0
+    assert not list(tmp_path.iterdir())  # no SB3-<time> dir left behind
 
 
 def test_solve_summary_reports_medians_only_when_most_seeds_solved():

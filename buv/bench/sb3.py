@@ -58,7 +58,13 @@ def sb3_model(cfg, seed: int = 0, learning_starts: int = 100, defaults: bool = F
         if "ent_coef" in own and hasattr(a, "alpha_init"):
             args.update(ent_coef=a.alpha_init if a.fixed_alpha else f"auto_{a.alpha_init}")
     args.update(kwargs)
-    return cls("MlpPolicy", env, **args)
+    model = cls("MlpPolicy", env, **args)
+    # SB3's default logger makes an empty $TMPDIR/SB3-<time> dir at every learn(); a logger set
+    # on the model replaces it, and one without outputs writes nothing anywhere (verbose is 0).
+    from stable_baselines3.common.logger import Logger
+
+    model.set_logger(Logger(folder=None, output_formats=[]))
+    return model
 
 
 def sb3_update_rate(cfg, steps: int) -> float | None:
