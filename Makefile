@@ -29,11 +29,13 @@ train: setup
 	$(PY) -m buv.train $(ARGS)
 
 # Every test, on TEST_WORKERS pytest-xdist workers (the shared tiny runs are trained once for all
-# of them, tests/conftest.py), then the 20 slowest: TEST_WORKERS=0 runs in one process.
+# of them, tests/conftest.py), then the 20 slowest: TEST_WORKERS=0 runs in one process. Worksteal:
+# a worker that runs out takes half of the other's queue, so one 30 s test near the end does not
+# leave a core idle while the other worker still holds a long queue.
 TEST_WORKERS ?= 2
 
 test: setup
-	$(PY) -m pytest -q -n $(TEST_WORKERS) --durations=20 $(ARGS)
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist worksteal --durations=20 $(ARGS)
 
 lint: setup
 	$(PY) -m ruff check .
