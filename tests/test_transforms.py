@@ -177,13 +177,14 @@ def _zero(td):
     return td.set("action", torch.zeros(*td.batch_size, 2))
 
 
-def test_residual_with_a_zero_action_is_the_pid_bit_for_bit_across_resets():
+@pytest.mark.parametrize("before_clip", [False, True])
+def test_residual_with_a_zero_action_is_the_pid_bit_for_bit_across_resets(before_clip):
     """A zero correction executes the PID of eq. 17 exactly: the same fin commands and rewards
     as the PID baseline on the same starts, through the resets of 40-step episodes (the PID's
     integrals and previous errors restart with each episode, as the baseline's primer does)."""
     kw = {"task": {"max_steps": 40, "start": {"mode": "random"}}}
     ref = _pid_rollout(130, **kw)
-    env = buv.make_env(8, seed=3, residual={"enabled": True}, **kw)
+    env = buv.make_env(8, seed=3, residual={"enabled": True, "before_clip": before_clip}, **kw)
     got = env.rollout(130, _zero, break_when_any_done=False)
     assert ref["next", "done"].any(1).all()  # every vehicle was reset at least once
     assert torch.equal(got["next", "fin_command"], ref["next", "fin_command"])
@@ -205,6 +206,31 @@ def test_residual_adds_the_scaled_correction_and_clips_then_the_shaping_acts_on_
     expected = gompertz((pid_action + 0.5 * action).clamp(-1, 1))
     torch.testing.assert_close(out["next", "fin_command"], expected)
     torch.testing.assert_close(out["action"], action)
+
+
+def test_residual_before_clip_adds_the_correction_to_the_pids_sums_so_saturation_holds():
+    """``before_clip``: the correction goes onto eq. 17's weighted sums, then the clip; from the
+    reset starts the PID's sums are far beyond +-1, so the command stays saturated whatever the
+    correction, where the default (correction after the PID's clip) moves it by the full scale."""
+    from buv.control import make_pid
+    from buv.envs import env_config
+
+    action = torch.tensor([[1.0, -1.0], [0.2, 0.4], [-1.0, 1.0]])
+    fins = {}
+    for before_clip in (False, True):
+        ec = env_config(None, residual={"enabled": True, "scale": 0.5, "before_clip": before_clip})
+        env = buv.make_env(3, cfg=ec, seed=0)
+        td = env.reset()
+        pid = make_pid(None, ec.sim, ec.task)
+        sums, _ = pid.control(td["target_body"], torch.zeros(3, pid.state_dim), clip=False)
+        clipped, _ = pid.control(td["target_body"], torch.zeros(3, pid.state_dim))
+        assert torch.equal(clipped, sums.clamp(-1, 1))
+        fins[before_clip] = env.step(td.set("action", action.clone()))["next", "fin_command"]
+    assert (sums.abs() > 1 + 0.5).all()  # saturated beyond the correction's reach
+    torch.testing.assert_close(fins[True], (sums + 0.5 * action).clamp(-1, 1))
+    torch.testing.assert_close(fins[True], sums.sign())
+    torch.testing.assert_close(fins[False], (clipped + 0.5 * action).clamp(-1, 1))
+    assert not torch.equal(fins[True], fins[False])
 
 
 def test_residual_state_is_zeroed_only_for_the_vehicles_reset():

@@ -104,9 +104,11 @@ class PIDSupervisor(TensorDictModuleBase):
             [config.int_limit_r, config.int_limit_x], dtype=torch.float32))
 
     # --- the control law ----------------------------------------------------------------------
-    def control(self, target_body: torch.Tensor, state: torch.Tensor
+    def control(self, target_body: torch.Tensor, state: torch.Tensor, clip: bool = True
                 ) -> tuple[torch.Tensor, torch.Tensor]:
-        """Eq. 17 on tensors: returns (action [..., 2] in [-1, 1], new state [..., state_dim])."""
+        """Eq. 17 on tensors: returns (action [..., 2] in [-1, 1], new state [..., state_dim]);
+        ``clip=False`` returns the weighted sums before eq. 17's clip (``env.residual.before_clip``
+        adds its correction there)."""
         dt = self.control_dt
         g = self.gains
         p_r, i_r, d_r, p_x, i_x, d_x = g.unbind(-1)
@@ -132,7 +134,9 @@ class PIDSupervisor(TensorDictModuleBase):
         f_x2 = f_x1
         f1 = rho_r1 * f_r1 + rho_x1 * f_x1
         f2 = rho_r2 * f_r2 + rho_x2 * f_x2
-        action = torch.stack((f1, f2), -1).clamp(-1.0, 1.0)
+        action = torch.stack((f1, f2), -1)
+        if clip:
+            action = action.clamp(-1.0, 1.0)
         new_state = torch.stack(kept, -1)
         return action, new_state
 

@@ -80,6 +80,11 @@ class ResidualConfig:
 
     enabled: bool = False  # add the PID's command to the agent's action
     scale: float = 1.0  # the correction's range: scale * action, action in [-1, 1]
+    # Add the correction to eq. 17's sums before their clip to [-1, 1] (not to the clipped
+    # command): where the PID saturates, a correction moves the command only by what it takes off
+    # the PID's excess, so the agent cannot slow a PID that is driving flat out after a far or
+    # moving target; near the target (no saturation) the two are the same.
+    before_clip: bool = False
     pid: PIDConfig = field(default_factory=PIDConfig)  # the gains of the PID inside the env
 
     def validate(self, prefix: str = "residual") -> None:

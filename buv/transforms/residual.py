@@ -1,6 +1,8 @@
 """``ResidualPID``: the agent's action as a correction to the PID of eq. 17 (ours, not the paper's).
 
     executed = clip(pid(target_body) + scale * action, -1, 1)
+(``before_clip``: ``clip(pid_sum(target_body) + scale * action, -1, 1)``, the PID's weighted sums
+of eq. 17 before its own clip.)
 
 The paper's supervisor hands the PID's action to the agent with a decaying probability; here the
 PID acts on every step and the agent learns what to add, so a policy that outputs zeros is the
@@ -35,6 +37,7 @@ class ResidualPID(Transform):
         super().__init__(in_keys_inv=[action_key], out_keys_inv=[action_key])
         self.pid = PIDSupervisor(cfg.pid, control_dt, workspace_center)
         self.scale = float(cfg.scale)
+        self.before_clip = bool(cfg.before_clip)
         self.state: torch.Tensor | None = None  # [N, state_dim]: the PID's memory per vehicle
 
     def _inv_call(self, tensordict: TensorDictBase) -> TensorDictBase:
@@ -42,7 +45,7 @@ class ResidualPID(Transform):
         if self.state is None or self.state.shape[:-1] != tb.shape[:-1]:
             self.state = torch.zeros(*tb.shape[:-1], self.pid.state_dim, dtype=tb.dtype,
                                      device=tb.device)
-        pid_action, self.state = self.pid.control(tb, self.state)
+        pid_action, self.state = self.pid.control(tb, self.state, clip=not self.before_clip)
         key = self.in_keys_inv[0]
         action = tensordict.get(key)
         tensordict.set(key, (pid_action + self.scale * action).clamp(-1.0, 1.0))
