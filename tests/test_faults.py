@@ -181,17 +181,20 @@ def test_non_finite_loss_stops_training_with_a_diagnostic_checkpoint(tmp_path):
 
 def test_resuming_a_finished_run_is_a_no_op_and_a_smaller_budget_is_refused(tmp_path):
     """A kill that lands after the final last.pt (or a Slurm requeue of a finished job) resumes
-    to nothing: exit 0, the checkpoint and metrics untouched; a budget below what is done fails."""
+    to nothing: exit 0, the checkpoint and metrics untouched, also where total_frames is not a
+    whole number of batches (180 of 32: the run collects 192); a budget below what is done fails."""
     run_dir = tmp_path / "run"
-    ok(run_train(*TINY, "logger=csv", "eval.pid_baseline=false", f"hydra.run.dir={run_dir}"))
+    ok(run_train(*TINY, "total_frames=180", "logger=csv", "eval.pid_baseline=false",
+                 f"hydra.run.dir={run_dir}"))
     before = load_checkpoint(run_dir)["counters"]["frames"]
+    assert before == 192
     rows = metrics_rows(run_dir)
     proc = ok(run_train(f"resume={run_dir}"))
     assert "nothing to do" in proc.stderr + proc.stdout
     assert load_checkpoint(run_dir)["counters"]["frames"] == before
     assert metrics_rows(run_dir) == rows
     proc = run_train(f"resume={run_dir}", f"total_frames={before - 64}", timeout=120)
-    assert proc.returncode == 2 and f"must be >= {before}" in proc.stderr
+    assert proc.returncode == 2 and f"must be > {before - 32} when resuming" in proc.stderr
 
 
 def test_a_ctrl_c_while_the_config_is_composed_takes_effect_after_it():

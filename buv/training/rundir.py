@@ -186,7 +186,10 @@ def check_resume_config(checkpoint: dict, cfg, config: dict) -> None:
             f"{', '.join(p.rstrip('.') + ('.*' if p.endswith('.') else '') for p in RESUME_MAY_CHANGE)}; "
             "start a new run to change the rest")
     done = int(checkpoint["counters"].get("frames", 0))
-    if cfg.total_frames < done:  # equal: a finished run (killed after its last save) is a no-op
+    # A run collects whole batches (180000 frames of 256 are 180224), so its own total_frames
+    # reaches what it collected: a finished run (killed after its last save) resumes to a no-op.
+    fpb = cfg.collector.frames_per_batch
+    if -(-cfg.total_frames // fpb) * fpb < done:
         raise ConfigError(f"total_frames={cfg.total_frames} is not allowed: total_frames must be "
-                          f">= {done} when resuming {where}, which has already collected {done} "
-                          "frames")
+                          f"> {done - fpb} when resuming {where}, which has already collected "
+                          f"{done} frames (whole batches of collector.frames_per_batch={fpb})")
