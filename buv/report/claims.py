@@ -163,22 +163,28 @@ def _fig7_algorithms() -> list[str]:
     return [a.strip() for a in str(params["params"]["+fig7_algo"]).split(",")]
 
 
-def _fig7(root: Path, seed: int) -> list[Claim]:
-    runs = find_runs(root / "fig7")
-    by = {(r.algo, r.supervised): [] for r in runs}
-    for r in runs:
-        by[(r.algo, r.supervised)].append(r)
-    algos = [a for a in _fig7_algorithms() if (a, True) in by and (a, False) in by]
+def _both_arms(by: dict) -> list[str]:
+    """The registry's algorithms (in Fig. 7's order) with runs of both supervision arms."""
+    return [a for a in _fig7_algorithms() if (a, True) in by and (a, False) in by]
+
+
+def _fig7(root: Path, seed: int, rerun: Sequence[str]) -> list[Claim]:
+    """Fig. 7's rows, one per algorithm with both arms; ``rerun``: those that also have rows at
+    eq. 18's schedule (``_fig7_schedule``)."""
+    by = _by_arm(find_runs(root / "fig7"))
+    algos = _both_arms(by)
     claims = []
     for i, algo in enumerate(algos):
         pid, none = by[(algo, True)], by[(algo, False)]
         paper = (f"Indirect (PID) supervision makes {algo.upper()} converge faster and end with "
                  "fewer total costs and control steps (Fig. 7, Sec. V)" if i == 0 else
                  f"The same for {algo.upper()} (Fig. 7)")
+        schedule = ("eq. 18's schedule: the rows after Gompertz's" if algo in rerun
+                    else "not rerun at eq. 18's schedule")
         claim = Claim(
             str(i + 1), paper, f"{algo.upper()}, supervision pid against none (per-frame decay "
-            "0.99997: far stronger than eq. 18's 0.999 per step, `supervision=pid_per_step` rerun "
-            "outstanding); 180k frames (paper 1.2M); held-out test, 64 random starts",
+            f"0.99997: far stronger than eq. 18's 0.999 per step; {schedule}); 180k frames "
+            "(paper 1.2M); held-out test, 64 random starts",
             f"{len(pid)} + {len(none)} seeds", [
                 _faster(pid, none, seed),
                 _diff("reward", pid, none, "cumulative_reward", +1, "{:+.1f}", seed),
@@ -190,6 +196,46 @@ def _fig7(root: Path, seed: int) -> list[Claim]:
                           "start; how often that happens needs more seeds")
         claims.append(claim)
     claims.append(_beats_pid(by, algos, seed))
+    return claims
+
+
+def _by_arm(runs: Sequence[Run]) -> dict[tuple[str, bool | None], list[Run]]:
+    by: dict[tuple[str, bool | None], list[Run]] = {}
+    for r in runs:
+        by.setdefault((r.algo, r.supervised), []).append(r)
+    return by
+
+
+def _fig7_schedule(root: Path, seed: int, first: int, step_by: dict) -> list[Claim]:
+    """Fig. 7's supervised arms rerun at eq. 18's schedule (``supervision=pid_per_step``: PRO_0 x
+    0.999 per training step; ``fig7_schedule/``, ``step_by``) against the unsupervised runs of
+    Fig. 7's rows (the same runs, filed in both dirs), and beside them the speed-up at each
+    schedule."""
+    frame_by = _by_arm(find_runs(root / "fig7"))
+    rows, algos = _both_arms(frame_by), _both_arms(step_by)
+    if not algos:
+        raise ReportError(f"{root / 'fig7_schedule'}: no algorithm with runs of both supervision arms")
+    claims = []
+    for algo in algos:
+        if algo not in rows:
+            raise ReportError(f"{root / 'fig7_schedule'}: {algo} has no Fig. 7 row in {root / 'fig7'}")
+        step, none, frame = step_by[(algo, True)], step_by[(algo, False)], frame_by[(algo, True)]
+        t_step, t_none, t_frame = _times(step), _times(none), _times(frame)
+        ratios = {name: speedup(t_none, t, 2000, seed).fmt("{:.2f}")
+                  for name, t in (("per step", t_step), ("per frame", t_frame))}
+        claims.append(Claim(
+            str(first + len(claims)), f"The same for {algo.upper()} at eq. 18's schedule, PRO_t = "
+            "PRO_0 x 0.999^t over training steps (Fig. 7, eq. 18)",
+            f"{algo.upper()}, supervision pid_per_step against none (the unsupervised runs of row "
+            f"{rows.index(algo) + 1}); 180k frames (paper 1.2M); held-out test, 64 "
+            "random starts", f"{len(step)} + {len(none)} seeds", [
+                _faster(step, none, seed),
+                _diff("reward", step, none, "cumulative_reward", +1, "{:+.1f}", seed),
+                _diff("steps", step, none, "control_steps", -1, "{:+.1f}", seed)],
+            note=f"The speed-up over no supervision by schedule (KM medians of frames to 90% "
+                 f"validation success): per training step {km_median(*t_step).fmt()} frames, "
+                 f"{ratios['per step']}; per frame {km_median(*t_frame).fmt()}, "
+                 f"{ratios['per frame']}").adjust())
     return claims
 
 
@@ -336,12 +382,15 @@ def _gompertz(root: Path, seed: int) -> Claim:
 # --- the table -------------------------------------------------------------------------------------
 def build_claims(results: str | Path, seed: int = 0) -> str:
     """The claims table (markdown) from ``results`` (``docs/results``: fig7, table2, table3,
-    gompertz)."""
+    gompertz, fig7_schedule)."""
     root = Path(results)
-    for sub in ("fig7", "table2", "table3", "gompertz"):
+    for sub in ("fig7", "table2", "table3", "gompertz", "fig7_schedule"):
         if not (root / sub).is_dir():
             raise ReportError(f"{root}: no {sub}/ (the committed raw results of each experiment)")
-    claims = [*_fig7(root, seed), *_table2(root, seed), _table3(root, seed), _gompertz(root, seed)]
+    step_by = _by_arm(find_runs(root / "fig7_schedule"))
+    claims = [*_fig7(root, seed, _both_arms(step_by)), *_table2(root, seed), _table3(root, seed),
+              _gompertz(root, seed)]
+    claims += _fig7_schedule(root, seed, len(claims) + 1, step_by)
     lines = [f"# Claims, recomputed from `{root}`", "",
              f"Built by `python -m buv.report.claims {root}` from the committed raw results alone "
              "(`buv/report/claims.py` says which test each row uses). A row's family is its "

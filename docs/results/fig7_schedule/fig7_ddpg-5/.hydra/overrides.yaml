@@ -1,0 +1,4 @@
+- +fig7_algo=ddpg
+- supervision=none
+- seed=0
+- experiment=fig7

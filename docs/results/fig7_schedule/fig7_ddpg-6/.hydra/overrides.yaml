@@ -1,0 +1,4 @@
+- +fig7_algo=ddpg
+- supervision=none
+- seed=1
+- experiment=fig7

@@ -1,0 +1,4 @@
+- +fig7_algo=ddpg
+- supervision=none
+- seed=2
+- experiment=fig7

@@ -1,0 +1,4 @@
+- +fig7_algo=ddpg
+- supervision=none
+- seed=3
+- experiment=fig7

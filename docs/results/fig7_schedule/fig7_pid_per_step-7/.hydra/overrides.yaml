@@ -1,0 +1,4 @@
+- +fig7_algo=td3
+- supervision=pid_per_step
+- experiment=fig7
+- seed=2

@@ -1,0 +1,4 @@
+- experiment=fig7
+- +fig7_algo=td3
+- supervision=none
+- seed=0
