@@ -344,10 +344,22 @@ def cli() -> None:
     try:
         _hydra_main()()
     except KeyboardInterrupt:  # outside the job: Hydra composing, or exiting after a message
+        _ignore_sigint()
         if not _job_started:
             print("interrupted before the run started: nothing was written; run the command "
                   "again", file=sys.stderr, flush=True)
         raise SystemExit(130) from None
+    except SystemExit as exit_:
+        if exit_.code in (128 + signal.SIGINT, 128 + signal.SIGTERM):
+            _ignore_sigint()
+        raise
+
+
+def _ignore_sigint() -> None:
+    """An interrupted run has saved what it could and said how to carry on: a further Ctrl-C has
+    nothing left to stop, and would only break the interpreter's exit (an atexit clean-up's
+    KeyboardInterrupt traceback after the resume line), so the process ignores it from here."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 _job_started = False  # set by the job: a Ctrl-C outside it then comes after its own message

@@ -216,6 +216,28 @@ def test_ctrl_c_twice_and_ctrl_c_during_start_up_say_which_command_carries_on(tm
     check_fresh_run_dir(start_dir)  # not refused: a new run may use the dir
 
 
+@pytest.mark.parametrize("raised", [SystemExit(130), SystemExit(143), KeyboardInterrupt()])
+def test_an_interrupted_run_ignores_a_further_ctrl_c_while_it_exits(monkeypatch, raised):
+    """After an interrupted run's message (exit 130 / 143, or a Ctrl-C outside the job) the
+    process ignores SIGINT: a late second Ctrl-C would only break the interpreter's exit with an
+    atexit traceback after the resume line (seen once in the Ctrl-C-twice test above). Another
+    exit leaves Ctrl-C alone."""
+    import buv.train as train
+
+    monkeypatch.setattr(sys, "argv", ["buv.train"])
+    old = signal.getsignal(signal.SIGINT)
+    try:
+        for exc, ignored in ((raised, True), (SystemExit(2), False)):
+            signal.signal(signal.SIGINT, signal.default_int_handler)
+            monkeypatch.setattr(train, "_hydra_main", lambda exc=exc: (lambda: (_ for _ in ()).throw(exc)))
+            with pytest.raises(SystemExit) as info:
+                train.cli()
+            assert info.value.code == (130 if isinstance(exc, KeyboardInterrupt) else exc.code)
+            assert (signal.getsignal(signal.SIGINT) is signal.SIG_IGN) == ignored
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
 def test_a_failed_checkpoint_write_says_what_is_intact_and_how_to_go_on(tmp_path):
     run_dir = tmp_path / "run"
     limit = 200_000  # [bytes] metrics.csv and .hydra fit; a checkpoint (~1.6 MB) does not
