@@ -47,6 +47,7 @@ from buv.training.rundir import (
     RunDirLock,
     check_fresh_run_dir,
     check_resume_config,
+    collected_frames,
     command,
     quote_path,
 )
@@ -212,7 +213,7 @@ def run(cfg, run_dir: Path, on_start: Callable[[], None] | None = None) -> dict[
         if config.total_frames % fpb:
             log.info("total_frames=%d is not a multiple of collector.frames_per_batch=%d: the "
                      "run collects %d frames (whole batches)", config.total_frames, fpb,
-                     -(-config.total_frames // fpb) * fpb)
+                     collected_frames(config.total_frames, fpb))
 
         def start():
             if reused:  # an earlier run stopped before its first checkpoint: nothing to continue

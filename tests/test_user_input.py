@@ -224,12 +224,17 @@ def test_an_interrupted_run_ignores_a_further_ctrl_c_while_it_exits(monkeypatch,
     exit leaves Ctrl-C alone."""
     import buv.train as train
 
+    def hydra_main_raising(exc):
+        def main():
+            raise exc
+        return lambda: main
+
     monkeypatch.setattr(sys, "argv", ["buv.train"])
     old = signal.getsignal(signal.SIGINT)
     try:
         for exc, ignored in ((raised, True), (SystemExit(2), False)):
             signal.signal(signal.SIGINT, signal.default_int_handler)
-            monkeypatch.setattr(train, "_hydra_main", lambda exc=exc: (lambda: (_ for _ in ()).throw(exc)))
+            monkeypatch.setattr(train, "_hydra_main", hydra_main_raising(exc))
             with pytest.raises(SystemExit) as info:
                 train.cli()
             assert info.value.code == (130 if isinstance(exc, KeyboardInterrupt) else exc.code)

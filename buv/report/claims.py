@@ -164,14 +164,13 @@ def _fig7_algorithms() -> list[str]:
 
 
 def _both_arms(by: dict) -> list[str]:
-    """The registry's algorithms (in Fig. 7's order) with runs of both supervision arms."""
+    """Fig. 7's algorithms (its sweep's order) with runs of both supervision arms in ``by``."""
     return [a for a in _fig7_algorithms() if (a, True) in by and (a, False) in by]
 
 
-def _fig7(root: Path, seed: int, rerun: Sequence[str]) -> list[Claim]:
-    """Fig. 7's rows, one per algorithm with both arms; ``rerun``: those that also have rows at
-    eq. 18's schedule (``_fig7_schedule``)."""
-    by = _by_arm(find_runs(root / "fig7"))
+def _fig7(by: dict, seed: int, rerun: Sequence[str]) -> list[Claim]:
+    """Fig. 7's rows from its runs by arm (``fig7/``), one per algorithm with both arms;
+    ``rerun``: those that also have rows at eq. 18's schedule (``_fig7_schedule``)."""
     algos = _both_arms(by)
     claims = []
     for i, algo in enumerate(algos):
@@ -206,12 +205,12 @@ def _by_arm(runs: Sequence[Run]) -> dict[tuple[str, bool | None], list[Run]]:
     return by
 
 
-def _fig7_schedule(root: Path, seed: int, first: int, step_by: dict) -> list[Claim]:
+def _fig7_schedule(root: Path, seed: int, first: int, frame_by: dict, step_by: dict
+                   ) -> list[Claim]:
     """Fig. 7's supervised arms rerun at eq. 18's schedule (``supervision=pid_per_step``: PRO_0 x
     0.999 per training step; ``fig7_schedule/``, ``step_by``) against the unsupervised runs of
-    Fig. 7's rows (the same runs, filed in both dirs), and beside them the speed-up at each
-    schedule."""
-    frame_by = _by_arm(find_runs(root / "fig7"))
+    Fig. 7's rows (``frame_by``: the same runs, filed in both dirs), and beside them the speed-up
+    at each schedule."""
     rows, algos = _both_arms(frame_by), _both_arms(step_by)
     if not algos:
         raise ReportError(f"{root / 'fig7_schedule'}: no algorithm with runs of both supervision arms")
@@ -387,10 +386,10 @@ def build_claims(results: str | Path, seed: int = 0) -> str:
     for sub in ("fig7", "table2", "table3", "gompertz", "fig7_schedule"):
         if not (root / sub).is_dir():
             raise ReportError(f"{root}: no {sub}/ (the committed raw results of each experiment)")
-    step_by = _by_arm(find_runs(root / "fig7_schedule"))
-    claims = [*_fig7(root, seed, _both_arms(step_by)), *_table2(root, seed), _table3(root, seed),
-              _gompertz(root, seed)]
-    claims += _fig7_schedule(root, seed, len(claims) + 1, step_by)
+    frame_by, step_by = (_by_arm(find_runs(root / d)) for d in ("fig7", "fig7_schedule"))
+    claims = [*_fig7(frame_by, seed, _both_arms(step_by)), *_table2(root, seed),
+              _table3(root, seed), _gompertz(root, seed)]
+    claims += _fig7_schedule(root, seed, len(claims) + 1, frame_by, step_by)
     lines = [f"# Claims, recomputed from `{root}`", "",
              f"Built by `python -m buv.report.claims {root}` from the committed raw results alone "
              "(`buv/report/claims.py` says which test each row uses). A row's family is its "

@@ -167,6 +167,11 @@ class RunDirCallback(Callback):
             self._sweep_lock = None
 
 
+def collected_frames(total_frames: int, frames_per_batch: int) -> int:
+    """What a run of ``total_frames`` collects: whole batches (180000 frames of 256 are 180224)."""
+    return -(-total_frames // frames_per_batch) * frames_per_batch
+
+
 def check_resume_config(checkpoint: dict, cfg, config: dict) -> None:
     """``config`` (the resume's resolved config, ``to_container(cfg)``) agrees with the one the
     checkpoint was written under, except for ``RESUME_MAY_CHANGE``; and the budget is larger than
@@ -186,10 +191,10 @@ def check_resume_config(checkpoint: dict, cfg, config: dict) -> None:
             f"{', '.join(p.rstrip('.') + ('.*' if p.endswith('.') else '') for p in RESUME_MAY_CHANGE)}; "
             "start a new run to change the rest")
     done = int(checkpoint["counters"].get("frames", 0))
-    # A run collects whole batches (180000 frames of 256 are 180224), so its own total_frames
-    # reaches what it collected: a finished run (killed after its last save) resumes to a no-op.
+    # A run's own total_frames reaches what it collected (whole batches): a finished run (killed
+    # after its last save) resumes to a no-op.
     fpb = cfg.collector.frames_per_batch
-    if -(-cfg.total_frames // fpb) * fpb < done:
+    if collected_frames(cfg.total_frames, fpb) < done:
         raise ConfigError(f"total_frames={cfg.total_frames} is not allowed: total_frames must be "
                           f"> {done - fpb} when resuming {where}, which has already collected "
                           f"{done} frames (whole batches of collector.frames_per_batch={fpb})")
