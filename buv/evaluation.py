@@ -120,14 +120,19 @@ def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[f
 
 
 # --- start sets ------------------------------------------------------------------------------------
+# An evaluation reports eq. 7's reward: a training-only penalty on the residual's correction
+# (``env.residual.penalty``) is off in every env these two build.
+_EQ7_REWARD = {"residual.penalty": 0.0}
+
+
 def fixed_starts(env_cfg: EnvConfig, **overrides) -> EnvConfig:
     """``env_cfg`` with its fixed starts (``task.start.fixed_mm``: the paper's four by default)."""
-    return env_config(env_cfg, **{"task.start.mode": "fixed", **overrides})
+    return env_config(env_cfg, **{"task.start.mode": "fixed", **_EQ7_REWARD, **overrides})
 
 
 def random_starts(env_cfg: EnvConfig, **overrides) -> EnvConfig:
     """``env_cfg`` with random starts inside the camera's view (``task.start`` ranges)."""
-    return env_config(env_cfg, **{"task.start.mode": "random", **overrides})
+    return env_config(env_cfg, **{"task.start.mode": "random", **_EQ7_REWARD, **overrides})
 
 
 # --- the rollout -----------------------------------------------------------------------------------

@@ -233,6 +233,32 @@ def test_residual_before_clip_adds_the_correction_to_the_pids_sums_so_saturation
     assert not torch.equal(fins[True], fins[False])
 
 
+def test_residual_penalty_takes_the_squared_correction_off_the_reward_and_evaluations_drop_it():
+    """``penalty``: the reward the agent learns from is eq. 7's less ``penalty * ||scale a||^2``
+    per vehicle, the episode sum with it; every evaluation env (``fixed_starts`` /
+    ``random_starts``) reports eq. 7's reward, whatever the training config's penalty."""
+    from buv import evaluation
+    from buv.envs import env_config
+    from buv.validation import ConfigError
+
+    action = torch.tensor([[1.0, -1.0], [0.2, 0.4], [0.0, 0.0]])
+    out = {}
+    for penalty in (0.0, 2.0):
+        ec = env_config(None, residual={"enabled": True, "scale": 0.5, "penalty": penalty})
+        env = buv.make_env(3, cfg=ec, seed=0)
+        td = env.reset()
+        out[penalty] = env.step(td.set("action", action.clone()))["next"]
+    assert torch.equal(out[0.0]["fin_command"], out[2.0]["fin_command"])
+    expected = out[0.0]["reward"] - 2.0 * (0.5 * action).square().sum(-1, keepdim=True)
+    torch.testing.assert_close(out[2.0]["reward"], expected)
+    torch.testing.assert_close(out[2.0]["episode_reward"], expected)
+    assert out[2.0]["reward"][2] == out[0.0]["reward"][2]  # a zero correction costs nothing
+    for starts in (evaluation.fixed_starts, evaluation.random_starts):
+        assert starts(ec).residual.penalty == 0.0 and ec.residual.penalty == 2.0
+    with pytest.raises(ConfigError, match=r"residual.penalty=-1.0"):
+        env_config(None, residual={"enabled": True, "penalty": -1.0})
+
+
 def test_residual_state_is_zeroed_only_for_the_vehicles_reset():
     from buv.transforms import ResidualPID
 

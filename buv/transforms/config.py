@@ -85,10 +85,17 @@ class ResidualConfig:
     # the PID's excess, so the agent cannot slow a PID that is driving flat out after a far or
     # moving target; near the target (no saturation) the two are the same.
     before_clip: bool = False
+    # Training only: subtract penalty * ||scale * action||^2 (the correction's squared size, in
+    # fin-command units) from the reward the agent learns from, so a correction that buys no
+    # reward is driven to zero and the policy falls back on the PID where the PID is enough. The
+    # evaluations (``buv.evaluation.fixed_starts`` / ``random_starts``) set it to 0: every reported
+    # reward is eq. 7's, the PID's and the policy's alike.
+    penalty: float = 0.0
     pid: PIDConfig = field(default_factory=PIDConfig)  # the gains of the PID inside the env
 
     def validate(self, prefix: str = "residual") -> None:
         positive(join(prefix, "scale"), self.scale)
+        number(join(prefix, "penalty"), self.penalty, 0, unit="(a weight on the squared correction)")
         self.pid.validate(join(prefix, "pid"))
 
 

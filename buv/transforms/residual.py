@@ -10,7 +10,8 @@ PID, and what the agent learns is what the PID lacks (a moving target's feed-for
 rejection). The PID runs on the observed ``target_body`` (after a state disturbance, as the PID
 baseline sees it), its integrals and previous errors held per vehicle in the transform and zeroed
 at each (partial) reset, the PID baseline's state semantics. The rollout keeps the agent's action
-under ``action``; the env reports the executed command as ``fin_command``.
+under ``action``; the env reports the executed command as ``fin_command``. ``penalty`` > 0
+(training only) subtracts ``penalty * ||scale * action||^2`` from the step's reward.
 """
 
 from __future__ import annotations
@@ -38,7 +39,11 @@ class ResidualPID(Transform):
         self.pid = PIDSupervisor(cfg.pid, control_dt, workspace_center)
         self.scale = float(cfg.scale)
         self.before_clip = bool(cfg.before_clip)
+        self.penalty = float(cfg.penalty)
         self.state: torch.Tensor | None = None  # [N, state_dim]: the PID's memory per vehicle
+        # [N]: the squared correction of the step in flight; the step's input holds the executed
+        # command under the action key by the time the reward is known, not the correction.
+        self._correction_sq: torch.Tensor | None = None
 
     def _inv_call(self, tensordict: TensorDictBase) -> TensorDictBase:
         tb = tensordict.get("target_body")
@@ -47,9 +52,17 @@ class ResidualPID(Transform):
                                      device=tb.device)
         pid_action, self.state = self.pid.control(tb, self.state, clip=not self.before_clip)
         key = self.in_keys_inv[0]
-        action = tensordict.get(key)
-        tensordict.set(key, (pid_action + self.scale * action).clamp(-1.0, 1.0))
+        correction = self.scale * tensordict.get(key)
+        if self.penalty:
+            self._correction_sq = correction.square().sum(-1, keepdim=True)
+        tensordict.set(key, (pid_action + correction).clamp(-1.0, 1.0))
         return tensordict
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        if self.penalty:
+            reward = next_tensordict.get("reward")
+            next_tensordict.set("reward", reward - self.penalty * self._correction_sq.reshape(reward.shape))
+        return next_tensordict
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
         if self.state is not None:
