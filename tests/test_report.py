@@ -138,6 +138,28 @@ def test_groups_from_config_without_overrides(tmp_path):
                                        "supervision.enabled=False supervision.pro0=0.0"}
 
 
+def test_a_key_added_since_a_run_takes_its_default_and_does_not_split_tasks(tmp_path):
+    """Runs made before an option existed lack its key: ``defaults`` (the command passes the
+    composed default config) fills it, so old and new runs at the default share a task, and a
+    new run off the default is still told apart."""
+    import yaml
+
+    sweep = synthetic_sweep(tmp_path / "sweep")
+    for job in (0, 1):  # two newer runs: the key written at its default
+        f = sweep / str(job) / ".hydra" / "config.yaml"
+        cfg = yaml.safe_load(f.read_text())
+        cfg["env"]["residual"] = {"penalty": 0.0}
+        f.write_text(yaml.safe_dump(cfg))
+    defaults = {"env": {"residual": {"penalty": 0.0}, "task": {"max_steps": 200}}}
+    assert {r.task for r in find_runs(sweep)} == {"residual.penalty=0.0", "residual.penalty=None"}
+    assert {r.task for r in find_runs(sweep, defaults)} == {""}
+    assert all(r.config["env.residual.penalty"] == 0.0 for r in find_runs(sweep, defaults))
+    f = sweep / "0" / ".hydra" / "config.yaml"
+    f.write_text(f.read_text().replace("penalty: 0.0", "penalty: 1.0"))
+    tasks = [r.task for r in find_runs(sweep, defaults)]
+    assert tasks[0] == "residual.penalty=1.0" and set(tasks[1:]) == {"residual.penalty=0.0"}
+
+
 def test_bad_sweep_dirs(tmp_path, capsys):
     with pytest.raises(ReportError, match="does not exist"):
         build_report(tmp_path / "nope")

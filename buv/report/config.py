@@ -27,6 +27,9 @@ class ReportConfig:
     format: str = "png"  # figure format: png | pdf | svg
     titles: bool = False  # descriptive figure titles (off: captions belong to the document)
     extra: dict = field(default_factory=dict)
+    # Not an option: the nested config whose values fill the keys a run's config lacks
+    # (``buv.report.runs.find_runs``); the command passes the composed default config.
+    defaults: dict | None = None
 
     def validate(self) -> None:
         if self.format not in FORMATS:

@@ -45,7 +45,7 @@ def build_report(sweep_dir: str | Path, cfg: ReportConfig | None = None) -> dict
     ``speedup`` (per algorithm), ``figures``."""
     cfg = cfg or ReportConfig()
     cfg.validate()
-    runs = find_runs(sweep_dir)
+    runs = find_runs(sweep_dir, cfg.defaults)
     out_dir = Path(cfg.out_dir or sweep_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     groups = groups_of(runs)

@@ -7,7 +7,10 @@ runs; runs that share every override are labelled by those overrides, never "all
 whose env configs differ (the task, the plant, the reward: ``env.*``) get a ``task`` label, by
 which every table that pools configurations (frames to threshold, the PID baseline) is split. A
 run that logged fewer frames than its ``total_frames`` is ``unfinished``; every table says how
-many of its runs are. The evaluation rows of ``metrics.csv`` are the training loop's ``eval/*``
+many of its runs are. A key that a run's config lacks (an option added after the run) takes its
+value from ``defaults`` (``python -m buv.report`` passes the composed default config,
+``buv.api.default_config``: a new option's default is the behaviour runs had before it), so a key
+added since does not split old runs from new ones. The evaluation rows of ``metrics.csv`` are the training loop's ``eval/*``
 rows (the validation set of ``buv.evaluation``).
 """
 
@@ -154,9 +157,11 @@ def _dotted(cfg: dict) -> dict:
     return pd.json_normalize(cfg, sep=".").to_dict(orient="records")[0] if cfg else {}
 
 
-def find_runs(sweep_dir: str | Path) -> list[Run]:
+def find_runs(sweep_dir: str | Path, defaults: dict | None = None) -> list[Run]:
     """Every run under ``sweep_dir`` (the dir itself if it is a run) with evaluation rows, sorted
-    by path (job order), grouped (``Run.group``)."""
+    by path (job order), grouped (``Run.group``); ``defaults`` (a nested config) fills the keys a
+    run's config lacks."""
+    filler = _dotted(defaults or {})
     root = Path(sweep_dir).expanduser()
     if not root.is_dir():
         raise ReportError(f"sweep dir {str(sweep_dir)!r} does not exist or is not a directory")
@@ -172,7 +177,7 @@ def find_runs(sweep_dir: str | Path) -> list[Run]:
         cfg = yaml.safe_load(cfg_file.read_text()) or {}
         ov_file = d / ".hydra" / "overrides.yaml"
         overrides = yaml.safe_load(ov_file.read_text()) if ov_file.is_file() else None
-        runs.append(Run(d, _dotted(cfg), [str(o) for o in overrides or []]
+        runs.append(Run(d, {**filler, **_dotted(cfg)}, [str(o) for o in overrides or []]
                         if overrides is not None else None, read_metrics(d / "metrics.csv")))
     if not runs:
         raise ReportError(
