@@ -16,7 +16,15 @@ from conftest import ROOT
 from buv.api import default_config
 from buv.experiments.results import ResultsError, check_relabel, collect, finished_runs, main
 from buv.report import ReportConfig, build_report
-from buv.report.stats import difference, holm, logrank_p, permutation_p, shift_interval
+from buv.report.stats import (
+    clopper_pearson,
+    difference,
+    fisher_p,
+    holm,
+    logrank_p,
+    permutation_p,
+    shift_interval,
+)
 
 RESULTS = ROOT / "docs" / "results"
 TRAINING_RESULTS = sorted(p.parent for p in RESULTS.glob("*/report.md")
@@ -108,6 +116,21 @@ def test_holm_adjusts_a_known_family():
     adjusted = holm([0.01, math.nan, 0.5])  # NaN is not a test: m = 2
     assert adjusted[0] == pytest.approx(0.02) and math.isnan(adjusted[1]) and adjusted[2] == 0.5
     assert holm([0.6, 0.9]) == [1.0, 1.0] and holm([]) == []
+
+
+def test_exact_proportion_interval_and_fisher_against_known_values():
+    """Clopper-Pearson at a handful of runs (1 of 5: 0.0051-0.7164; 0 of 5: 0-0.5218, i.e.
+    1 - 0.025^(1/5)), Fisher's exact two-sided p (5 of 5 against 0 of 5: 2 / C(10, 5) = 2/252)."""
+    assert clopper_pearson(1, 5) == pytest.approx((0.00505, 0.71642), abs=1e-5)
+    assert clopper_pearson(0, 5) == pytest.approx((0.0, 1 - 0.025 ** 0.2))
+    assert clopper_pearson(5, 5) == pytest.approx((0.025 ** 0.2, 1.0))
+    for k in range(16):
+        lo, hi = clopper_pearson(k, 15)
+        assert lo <= k / 15 <= hi
+    assert fisher_p(5, 5, 0, 5) == pytest.approx(2 / 252)
+    assert fisher_p(1, 5, 0, 5) == 1.0
+    with pytest.raises(ValueError, match="k=6, n=5"):
+        clopper_pearson(6, 5)
 
 
 # --- collecting a sweep ---------------------------------------------------------------------------

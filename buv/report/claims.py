@@ -33,7 +33,9 @@ import numpy as np
 from buv.report.runs import ReportError, Run, find_runs, groups_of
 from buv.report.stats import (
     ALPHA,
+    clopper_pearson,
     difference,
+    fisher_p,
     fmt_p,
     holm,
     km_median,
@@ -188,14 +190,31 @@ def _fig7(by: dict, seed: int, rerun: Sequence[str]) -> list[Claim]:
                 _faster(pid, none, seed),
                 _diff("reward", pid, none, "cumulative_reward", +1, "{:+.1f}", seed),
                 _diff("steps", pid, none, "control_steps", -1, "{:+.1f}", seed)]).adjust()
-        failed = [r.seed for r in pid if _test(r, "success_rate") == 0.0]
-        if failed:
-            claim.note = (f"Supervised {algo.upper()} seed{'s' if len(failed) > 1 else ''} "
-                          f"{', '.join(map(str, failed))} lost the target from every held-out "
-                          "start; how often that happens needs more seeds")
+        claim.note = _failures(pid, none)
         claims.append(claim)
     claims.append(_beats_pid(by, algos, seed))
     return claims
+
+
+def _failures(pid: Sequence[Run], none: Sequence[Run]) -> str:
+    """The runs that failed outright (their kept policy succeeds from none of the held-out
+    starts), per arm, with exact intervals and Fisher's exact test (a note, not in the row's
+    family: the paper claims nothing about it); "" when no run failed."""
+    failed = {arm: sorted(r.seed for r in rs if _test(r, "success_rate") == 0.0)
+              for arm, rs in (("supervised", pid), ("unsupervised", none))}
+    if not any(failed.values()):
+        return ""
+
+    def part(arm: str, rs: Sequence[Run]) -> str:
+        seeds = failed[arm]
+        lo, hi = clopper_pearson(len(seeds), len(rs))
+        which = f"seed{'s' if len(seeds) > 1 else ''} {', '.join(map(str, seeds))}; " if seeds else ""
+        return f"{arm} {len(seeds)} of {len(rs)} ({which}{lo:.2f}-{hi:.2f})"
+
+    p = fisher_p(len(failed["supervised"]), len(pid), len(failed["unsupervised"]), len(none))
+    return ("Runs whose kept policy succeeds from none of the held-out starts, with 95% exact "
+            f"(Clopper-Pearson) intervals: {part('supervised', pid)}, "
+            f"{part('unsupervised', none)}; Fisher's exact p = {fmt_p(p)} (not in the row's family)")
 
 
 def _by_arm(runs: Sequence[Run]) -> dict[tuple[str, bool | None], list[Run]]:

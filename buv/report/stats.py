@@ -394,6 +394,26 @@ def holm(ps: Sequence[float]) -> list[float]:
     return [float(v) for v in out]
 
 
+def clopper_pearson(k: int, n: int, alpha: float = ALPHA) -> tuple[float, float]:
+    """The exact (Clopper-Pearson) ``1 - alpha`` interval of a proportion ``k / n``: its
+    coverage is at least nominal at every n, where a normal-approximation interval is not at a
+    handful of runs."""
+    from scipy.stats import beta
+
+    if not 0 <= k <= n or n < 1:
+        raise ValueError(f"k={k}, n={n}: need 0 <= k <= n and n >= 1")
+    lo = 0.0 if k == 0 else float(beta.ppf(alpha / 2, k, n - k + 1))
+    hi = 1.0 if k == n else float(beta.ppf(1 - alpha / 2, k + 1, n - k))
+    return lo, hi
+
+
+def fisher_p(k_x: int, n_x: int, k_y: int, n_y: int) -> float:
+    """Fisher's exact two-sided p that two proportions ``k_x / n_x`` and ``k_y / n_y`` are one."""
+    from scipy.stats import fisher_exact
+
+    return float(fisher_exact([[k_x, n_x - k_x], [k_y, n_y - k_y]]).pvalue)
+
+
 @dataclass
 class Difference:
     """``mean(x) - mean(y)`` with its 95% permutation interval and the permutation p-value."""
