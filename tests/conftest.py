@@ -41,9 +41,11 @@ TINY = ["num_envs=4", "total_frames=192", "collector.frames_per_batch=32", "coll
         "eval.interval_frames=96", "checkpoint.interval_frames=96", "logger.interval_frames=64",
         "logger.progress_bar=false", "replay.size=1000"]
 # The sweep the evaluation, report, results and study tests share: seeds 0, 1 x supervision pid,
-# none (jobs 0: s0 pid, 1: s0 none, 2: s1 pid, 3: s1 none), 512 frames each.
+# none (jobs 0: s0 pid, 1: s0 none, 2: s1 pid, 3: s1 none), 512 frames each. Hydra's basic
+# launcher runs the jobs in the command's own process, one after another: no joblib worker to
+# start and import torch again (the joblib launcher has its own test in test_train_e2e).
 TINY_SWEEP_ARGS = [
-    "-m", "hydra.launcher.n_jobs=1", "seed=0,1", "supervision=pid,none", "total_frames=512",
+    "-m", "hydra/launcher=basic", "seed=0,1", "supervision=pid,none", "total_frames=512",
     "num_envs=4", "collector.frames_per_batch=128", "collector.init_frames=128",
     "eval.interval_frames=128", "algo.batch_size=32", "logger=none", "logger.progress_bar=false",
     "checkpoint.interval_frames=256",
