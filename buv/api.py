@@ -25,7 +25,7 @@ from pathlib import Path
 
 from buv.config import ConfigError, TrainConfig, load_config, to_container
 
-__all__ = ["compose_config", "default_config", "train_policy"]
+__all__ = ["compose_config", "train_policy"]
 
 
 def compose_config(overrides: Sequence[str] = ()) -> TrainConfig:
@@ -40,12 +40,6 @@ def compose_config(overrides: Sequence[str] = ()) -> TrainConfig:
     with initialize_config_module(config_module=CONFIG_MODULE, version_base="1.3", job_name="buv"):
         composed = compose(config_name="config", overrides=list(overrides))
     return load_config(composed)
-
-
-def default_config() -> dict:
-    """``buv-train``'s config with no overrides, as plain nested dicts: the values of options that
-    older runs' configs lack (an option's default is the behaviour before it; ``buv.report``)."""
-    return to_container(compose_config())
 
 
 def train_policy(config: TrainConfig | Sequence[str] | Mapping, run_dir: str | os.PathLike):

@@ -268,6 +268,14 @@ def to_container(cfg: TrainConfig) -> dict:
     return OmegaConf.to_container(OmegaConf.structured(cfg), resolve=True)
 
 
+def schema_defaults(algo: str | None = None) -> dict:
+    """The schema's own defaults (the dataclasses'; the ``algo`` section of ``algo``, else of the
+    default algorithm) as plain dicts: the value an option has for a run written before the
+    option existed, since an option's default is the behaviour there was before it (a resumed
+    run's check, ``buv.report``'s grouping)."""
+    return to_container(load_config(None if algo is None else {"algo": {"name": algo}}))
+
+
 def register_configs() -> None:
     """Store the schema behind ``buv/conf/config.yaml`` (whose defaults list starts with
     ``train_schema``): every group file then merges into a typed node, so that a typo'd key or a

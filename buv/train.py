@@ -40,7 +40,7 @@ from contextlib import contextmanager
 from functools import partial
 from pathlib import Path
 
-from buv.config import ConfigError, load_config, to_container
+from buv.config import ConfigError, load_config, schema_defaults, to_container
 from buv.lazy import lazy_names
 from buv.training.rundir import (
     RunDirBusy,
@@ -194,7 +194,8 @@ def run(cfg, run_dir: Path, on_start: Callable[[], None] | None = None) -> dict[
         checkpoint, reused = None, False
         if config.resume:
             checkpoint = load_checkpoint(config.resume)
-            check_resume_config(checkpoint, config, to_container(config))
+            check_resume_config(checkpoint, config, to_container(config),
+                                schema_defaults(config.algo.name))
             done = checkpoint["counters"].get("frames", 0)
             if done and not (run_dir / "metrics.csv").is_file():
                 raise CheckpointError(

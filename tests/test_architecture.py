@@ -52,7 +52,7 @@ FLOOR = {
     "experiments.results": {"conf", "config", "eval", "report"},
     "experiments.table3": {"experiments"},
     "experiments.gompertz": {"experiments"},
-    "report.cli": {"api", "experiments", "report"},  # the default config fills keys old runs lack
+    "report.cli": {"config", "experiments", "report"},  # the schema's defaults fill keys old runs lack
     "report.claims": {"conf", "experiments", "report"},  # the presets and the studies it recomputes
     "report.__main__": {"report.cli"},
     "bench": {"__init__", "conf", "config", "report", "train"},

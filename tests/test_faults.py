@@ -14,7 +14,16 @@ from pathlib import Path
 
 import pytest
 import torch
-from conftest import TINY, logged_frames, metrics_rows, ok, run_train, start_train, wait_for
+from conftest import (
+    TINY,
+    composed,
+    logged_frames,
+    metrics_rows,
+    ok,
+    run_train,
+    start_train,
+    wait_for,
+)
 
 from buv.training.checkpoint import BEST, LAST, load_checkpoint
 
@@ -97,6 +106,26 @@ def test_refused_resume_changes_nothing_and_pt_resume_keeps_the_run_dir(tmp_path
     assert load_checkpoint(run_dir)["counters"]["frames"] == 256
     assert load_checkpoint(run_dir)["algo"] == "ddpg"
     assert "- algo.batch_size=32" in (run_dir / ".hydra" / "overrides.yaml").read_text()
+
+
+def test_a_run_older_than_an_option_resumes_at_its_default_and_not_off_it():
+    """A checkpoint written before an option existed lacks its key (here env.residual.penalty):
+    the resume takes the option's schema default for the run (the behaviour it had) and goes
+    on; a resume that would set it otherwise is refused, saying so."""
+    from buv.config import ConfigError, schema_defaults, to_container
+    from buv.training.rundir import check_resume_config
+
+    cfg = composed(*TINY)
+    saved = to_container(cfg)
+    del saved["env"]["residual"]["penalty"]
+    ckpt = {"config": saved, "counters": {"frames": 64}, "path": "old/last.pt"}
+    check_resume_config(ckpt, cfg, to_container(cfg), schema_defaults(cfg.algo.name))
+    with pytest.raises(ConfigError, match=r"env.residual.penalty=0.0 \(the run has None\)"):
+        check_resume_config(ckpt, cfg, to_container(cfg))  # no defaults: the key is unknown
+    off = composed(*TINY, "env.residual.penalty=0.5")
+    with pytest.raises(ConfigError, match=r"env.residual.penalty=0.5 \(the run has 0.0, the "
+                                          r"default of an option added since\)"):
+        check_resume_config(ckpt, off, to_container(off), schema_defaults(off.algo.name))
 
 
 def test_second_run_in_a_busy_run_dir_fails_at_once_and_sigterm_saves(tmp_path):

@@ -140,7 +140,7 @@ def test_groups_from_config_without_overrides(tmp_path):
 
 def test_a_key_added_since_a_run_takes_its_default_and_does_not_split_tasks(tmp_path):
     """Runs made before an option existed lack its key: ``defaults`` (the command passes the
-    composed default config) fills it, so old and new runs at the default share a task, and a
+    schema's defaults) fills it, so old and new runs at the default share a task, and a
     new run off the default is still told apart."""
     import yaml
 

@@ -13,7 +13,7 @@ import pytest
 import yaml
 from conftest import ROOT
 
-from buv.api import default_config
+from buv.config import schema_defaults
 from buv.experiments.results import ResultsError, check_relabel, collect, finished_runs, main
 from buv.report import ReportConfig, build_report
 from buv.report.stats import (
@@ -214,7 +214,7 @@ def test_bad_input_is_refused_before_work(tmp_path, capsys):
 def test_committed_report_is_recomputed_from_the_raw_results(exp: Path, tmp_path, monkeypatch):
     monkeypatch.chdir(ROOT)
     rel = exp.relative_to(ROOT)
-    build_report(rel, ReportConfig(out_dir=tmp_path, defaults=default_config()))
+    build_report(rel, ReportConfig(out_dir=tmp_path, defaults=schema_defaults()))
     assert (tmp_path / "report.md").read_text() == (exp / "report.md").read_text()
 
 

@@ -43,7 +43,7 @@ def main(argv: list[str] | None = None) -> int:
     a = p.parse_args(argv)
     import torch
 
-    from buv.api import default_config
+    from buv.config import schema_defaults
     from buv.experiments.studies import STUDY_FILE
     from buv.report.markdown import build_report
 
@@ -53,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
         return _study(Path(a.sweep_dir), Path(a.out) if a.out else None)
     cfg = ReportConfig(threshold=a.threshold, metric=a.metric, last_k=a.last_k,
                        n_resamples=a.resamples, seed=a.seed, out_dir=Path(a.out) if a.out else None,
-                       format=a.format, titles=a.titles, defaults=default_config())
+                       format=a.format, titles=a.titles, defaults=schema_defaults())
     try:
         res = build_report(a.sweep_dir, cfg)
     except ReportError as err:

@@ -28,7 +28,7 @@ class ReportConfig:
     titles: bool = False  # descriptive figure titles (off: captions belong to the document)
     extra: dict = field(default_factory=dict)
     # Not an option: the nested config whose values fill the keys a run's config lacks
-    # (``buv.report.runs.find_runs``); the command passes the composed default config.
+    # (``buv.report.runs.find_runs``); the command passes the schema's defaults.
     defaults: dict | None = None
 
     def validate(self) -> None:

@@ -8,9 +8,9 @@ whose env configs differ (the task, the plant, the reward: ``env.*``) get a ``ta
 which every table that pools configurations (frames to threshold, the PID baseline) is split. A
 run that logged fewer frames than its ``total_frames`` is ``unfinished``; every table says how
 many of its runs are. A key that a run's config lacks (an option added after the run) takes its
-value from ``defaults`` (``python -m buv.report`` passes the composed default config,
-``buv.api.default_config``: a new option's default is the behaviour runs had before it), so a key
-added since does not split old runs from new ones. The evaluation rows of ``metrics.csv`` are the training loop's ``eval/*``
+value from ``defaults`` (``python -m buv.report`` passes the schema's defaults,
+``buv.config.schema_defaults``: a new option's default is the behaviour runs had before it), so a
+key added since does not split old runs from new ones. The evaluation rows of ``metrics.csv`` are the training loop's ``eval/*``
 rows (the validation set of ``buv.evaluation``).
 """
 

@@ -172,19 +172,27 @@ def collected_frames(total_frames: int, frames_per_batch: int) -> int:
     return -(-total_frames // frames_per_batch) * frames_per_batch
 
 
-def check_resume_config(checkpoint: dict, cfg, config: dict) -> None:
+def check_resume_config(checkpoint: dict, cfg, config: dict, defaults: dict | None = None) -> None:
     """``config`` (the resume's resolved config, ``to_container(cfg)``) agrees with the one the
     checkpoint was written under, except for ``RESUME_MAY_CHANGE``; and the budget is larger than
-    what is done."""
+    what is done. ``defaults`` (the schema's, ``buv.config.schema_defaults``) gives a key that
+    the checkpoint's config lacks (an option added since the run started) its value for the run:
+    the default, the behaviour there was before the option."""
     where = checkpoint.get("path", "the checkpoint")
     saved = checkpoint.get("config")
+    added: dict = {}
     if saved is None:  # written before checkpoints carried their config: only the algorithm
         saved, config = {"algo": {"name": checkpoint.get("algo")}}, {"algo": {"name": cfg.algo.name}}
     old, new = _flat(saved), _flat(config)
+    if defaults is not None and checkpoint.get("config") is not None:
+        added = {k: v for k, v in _flat(defaults).items() if k not in old and k in new}
+        old.update(added)
     bad = [k for k in sorted(set(old) | set(new)) if old.get(k) != new.get(k)
            and not any(k == p or (p.endswith(".") and k.startswith(p)) for p in RESUME_MAY_CHANGE)]
     if bad:
-        diffs = "; ".join(f"{k}={new.get(k)!r} (the run has {old.get(k)!r})" for k in bad)
+        diffs = "; ".join(f"{k}={new.get(k)!r} (the run has "
+                          f"{old.get(k)!r}{', the default of an option added since' if k in added else ''})"
+                          for k in bad)
         raise ConfigError(
             f"resume={cfg.resume!r} is not allowed with these overrides: they contradict the run "
             f"in {where}: {diffs}. A resumed run keeps its config except "
