@@ -1,10 +1,12 @@
 # @package _global_
-# experiment=robust with a residual action space (ours; issue 19's levers L4 and L7,
+# experiment=robust with a residual action space (ours; issue 19's levers L4, L7 and L9,
 # docs/performance.md, "A policy for every scenario"): the PID of eq. 17 acts on every step inside
 # the env and the agent learns a correction of at most +-0.3 to its fin commands, so the policy
 # starts as the PID and learns what the PID lacks on a moving target or under a push. The
 # correction goes onto the PID's sums before their clip: where the PID saturates (far from the
-# target) it drives flat out, as the PID does. No supervision (the PID is in every action already)
+# target) it drives flat out, as the PID does. The correction costs its squared size in the
+# training reward, so where it buys nothing it shrinks toward the PID's command (evaluations
+# report eq. 7's reward, without the cost). No supervision (the PID is in every action already)
 # and random warm-up actions, which here are corrections around the PID.
 #   python -m buv.train experiment=residual seed=0
 #   python -m buv.eval checkpoint=runs/<date>/<time> controller=both scenarios=all
@@ -19,3 +21,4 @@ env:
     enabled: true
     scale: 0.3              # the correction's range; 1.0 (free to override the PID) trained worse
     before_clip: true       # after the clip, the correction held a saturated PID back: reached later
+    penalty: 1.0            # 4.0 pulled it too far back (static and perturbed plants below the PID)
