@@ -209,7 +209,7 @@ def _failures(pid: Sequence[Run], none: Sequence[Run]) -> str:
         seeds = failed[arm]
         lo, hi = clopper_pearson(len(seeds), len(rs))
         which = f"seed{'s' if len(seeds) > 1 else ''} {', '.join(map(str, seeds))}; " if seeds else ""
-        return f"{arm} {len(seeds)} of {len(rs)} ({which}{lo:.2f}-{hi:.2f})"
+        return f"{arm} {len(seeds)} of {len(rs)} ({which}{lo:.3f}-{hi:.3f})"
 
     p = fisher_p(len(failed["supervised"]), len(pid), len(failed["unsupervised"]), len(none))
     return ("Runs whose kept policy succeeds from none of the held-out starts, with 95% exact "
