@@ -115,7 +115,10 @@ HEADER = ["| # | the paper's claim | our setting (where it differs from the pape
 
 # --- training experiments --------------------------------------------------------------------------
 def _test(r: Run, metric: str) -> float:
-    return float(r.held_out()["policy"]["test"][metric])
+    """The run's held-out test ``metric``; NaN where it has none (control steps of a policy that
+    reached no held-out start: censored, left out of the difference and counted beside it)."""
+    v = r.held_out()["policy"]["test"][metric]
+    return math.nan if v is None else float(v)
 
 
 def _reached(rs: Sequence[Run]) -> str:
