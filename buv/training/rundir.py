@@ -180,13 +180,12 @@ def check_resume_config(checkpoint: dict, cfg, config: dict, defaults: dict | No
     the default, the behaviour there was before the option."""
     where = checkpoint.get("path", "the checkpoint")
     saved = checkpoint.get("config")
-    added: dict = {}
     if saved is None:  # written before checkpoints carried their config: only the algorithm
         saved, config = {"algo": {"name": checkpoint.get("algo")}}, {"algo": {"name": cfg.algo.name}}
+        defaults = None
     old, new = _flat(saved), _flat(config)
-    if defaults is not None and checkpoint.get("config") is not None:
-        added = {k: v for k, v in _flat(defaults).items() if k not in old and k in new}
-        old.update(added)
+    added = {k: v for k, v in _flat(defaults or {}).items() if k not in old and k in new}
+    old.update(added)
     bad = [k for k in sorted(set(old) | set(new)) if old.get(k) != new.get(k)
            and not any(k == p or (p.endswith(".") and k.startswith(p)) for p in RESUME_MAY_CHANGE)]
     if bad:
