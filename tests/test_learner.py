@@ -99,6 +99,33 @@ def test_td3_updates_actor_and_its_target_only_every_policy_delay_updates(env, t
     assert learner.num_updates == 6 and learner.num_actor_updates == 3
 
 
+def test_td3_actor_term_on_the_first_critic_alone_equals_torchrls_actor_loss(env, transitions):
+    """The value and the actor's gradient of ``actor_loss_first_critic`` are ``TD3Loss.actor_loss``'s
+    (which runs both critics and keeps the first), with the replay's priority weights in the batch,
+    and neither reaches a critic's parameters."""
+    from buv.algorithms.registry.td3 import actor_loss_first_critic
+
+    lm = _learner("td3", env).loss_module
+    batch = transitions[:32].clone()
+    batch["priority_weight"] = torch.rand(32, generator=torch.Generator().manual_seed(3)) + 0.5
+
+    def value_and_grads(fn):
+        params = list(lm.actor_network_params.values(True, True))
+        critic = list(lm.qvalue_network_params.values(True, True))
+        loss = fn()
+        grads = torch.autograd.grad(loss, params + critic, allow_unused=True)
+        return loss.detach(), grads[:len(params)], grads[len(params):]
+
+    ref, ref_actor, ref_critic = value_and_grads(lambda: lm.actor_loss(batch)[0])
+    got, got_actor, got_critic = value_and_grads(lambda: actor_loss_first_critic(lm, batch))
+    torch.testing.assert_close(got, ref, rtol=1e-6, atol=1e-7)
+    for g, r in zip(got_actor, ref_actor, strict=True):
+        torch.testing.assert_close(g, r, rtol=1e-5, atol=1e-7)
+    assert all(g is None for g in got_critic) and all(g is None for g in ref_critic)
+    unweighted = batch.exclude("priority_weight")
+    assert not torch.allclose(actor_loss_first_critic(lm, unweighted), got)  # the weights count
+
+
 @pytest.mark.parametrize("algo", ENTROPY_ALGOS)
 def test_entropy_algorithms_tune_alpha_unless_fixed(algo, env, transitions):
     batch = transitions[:32].clone()

@@ -5,6 +5,13 @@ The actor loss, the actor's step and its target update happen on every ``policy_
 learner update only (computing and discarding the actor loss would waste a third of the step).
 ``TD3Loss.value_loss`` writes no ``td_error``: the adapter takes ``|delta|`` (max over the twin
 critics) from its metadata.
+
+The actor's term is TD3's ``-Q_1(s, pi(s))`` on the first critic, as ``TD3Loss.actor_loss``
+defines it, but evaluated on that critic alone: ``actor_loss`` runs the whole vmapped ensemble on
+``pi(s)`` and keeps row 0, so every actor update paid a second critic's forward and backward for
+nothing (docs/performance.md, "TorchRL's losses against their floors"). ``actor_loss_first_critic``
+uses the loss's own parameters, detached critic copy, priority weights and reduction, so its value
+and gradient are ``actor_loss``'s (``tests/test_learner.py`` checks both against it).
 """
 
 from __future__ import annotations
@@ -57,11 +64,27 @@ def build_loss(cfg: TD3Config, actor, critic, action_spec) -> TD3Loss:
                    delay_actor=True, delay_qvalue=True)
 
 
+def actor_loss_first_critic(loss: TD3Loss, batch):
+    """``loss.actor_loss(batch)[0]`` with the first critic called alone instead of the ensemble.
+
+    Reads ``TD3Loss``'s private members (its detached critic parameters, priority weights and
+    reduction) so that nothing of the loss's definition is restated here; a TorchRL release that
+    changes them fails the equality test rather than training something else."""
+    td = batch.select(*loss.actor_network.in_keys, strict=False)
+    with loss.actor_network_params.to_module(loss.actor_network, preserve_module_state=False):
+        td = loss.actor_network(td)
+    critic0 = loss._cached_detach_qvalue_network_params[0]
+    with critic0.to_module(loss.qvalue_network, preserve_module_state=False):
+        td = loss.qvalue_network(td.select(*loss.qvalue_network.in_keys, strict=False))
+    q = td.get(loss.tensor_keys.state_action_value).squeeze(-1)
+    return loss._reduce_loss(-q, tensordict=batch, weights=loss._maybe_get_priority_weight(batch))
+
+
 def compute_terms(loss: TD3Loss, batch, update_actor: bool) -> LossTerms:
     critic, meta = loss.value_loss(batch)
     losses = {CRITIC: critic}
     if update_actor:
-        losses[ACTOR] = loss.actor_loss(batch)[0]
+        losses[ACTOR] = actor_loss_first_critic(loss, batch)
     pred = meta["pred_value"]  # [num_qvalue_nets, B]
     td = (pred - meta["target_value"]).abs().amax(0)
     return LossTerms(losses=losses, q_mean=pred.mean().detach(), td_error=td.detach())
