@@ -1,6 +1,7 @@
 """``python -m buv.bench env|train|solve`` end to end on tiny budgets (figures are not asserted:
-no timed tests), the plain-torch floors, and the solve table's censoring."""
+no timed tests), the plain-torch floors, the train rows' clock, and the solve table's censoring."""
 
+import time
 
 import pytest
 import torch
@@ -45,6 +46,22 @@ def test_bench_train_has_one_row_per_registered_algorithm(capsys):
         measured += ["SB3 upd/s", "x SB3"] if sb3_class(r[0]) is not None else []
         assert all(float(cols[c].replace(",", "")) > 0 for c in measured), r
         assert all(cols[c] == "n/a" for c in cols if c not in measured and c not in ("algo", "batch"))
+
+
+def test_alternated_rates_count_this_threads_cpu_time_not_the_wall_clock():
+    """A call that sleeps costs the thread almost no CPU time, so its rate is far above a call
+    that spins 1 ms of CPU time, however long either takes on the wall clock or how loaded the
+    machine is (a bound on the rate, not a timing of buv)."""
+    from buv.bench.train import alternated_rates
+
+    def spin():
+        t0 = time.thread_time()
+        while time.thread_time() - t0 < 1e-3:
+            pass
+
+    rates = alternated_rates({"spin": spin, "sleep": lambda: time.sleep(5e-4)}, seconds=0.02)
+    assert rates["spin"] <= 1000
+    assert rates["sleep"] > 10 * rates["spin"]
 
 
 def test_bench_solve_runs_and_censors_the_unsolved(capsys):

@@ -40,7 +40,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--algos", nargs="+", default=list(ALGORITHMS), choices=list(ALGORITHMS),
                    help="algorithms of the registry to measure (default: all)")
     p.add_argument("--seconds", type=float, default=3.0,
-                   help="[s] timing window of each floor / update row")
+                   help="[s] per row of floor, update and sample+update+prio, measured in turn "
+                        "in 8 chunks (CPU time on the CPU)")
     p.add_argument("--loop-frames", type=int, default=12_288,
                    help="[frames] the training loop runs after its warm-up frames")
     p.add_argument("--sb3-steps", type=int, default=1_500,

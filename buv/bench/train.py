@@ -14,11 +14,21 @@ configuration (``buv/conf/config.yaml`` with ``algo=<name>``), the rows measure:
   gamma and learning rates, one update per env step (``buv.bench.sb3``; needs ``.[bench]``).
 
 ``x floor`` = update / floor (1 = no overhead); ``x SB3`` = loop updates/s / SB3 updates/s.
+
+The floor, update and sample+update+prio rows are measured together: in turn, in ``ROUNDS``
+chunks each, on the CPU as this thread's CPU time (``time.thread_time``), and each row's figure
+is the median chunk. Two wall-clock rates taken one after the other moved ``x floor`` by 0.2
+between runs on a shared machine (docs/performance.md, "TorchRL's losses against their floors"):
+another process's time is not in this thread's CPU time, and a slow spell of the machine falls on
+every row of the round alike. On a GPU (``--set device=cuda``) the chunks are timed by the wall
+clock between two synchronisations, since the CPU's time says nothing of the kernels'.
 """
 
 from __future__ import annotations
 
 import csv
+import math
+import statistics
 import tempfile
 import time
 from collections.abc import Callable
@@ -44,17 +54,38 @@ def train_config(algo: str | None, overrides: list[str] = ()):
     return load_config(cfg)
 
 
-def rate(fn: Callable[[], object], seconds: float, warmup: int = 3, min_calls: int = 5) -> float:
-    """Calls per second of ``fn`` over at least ``seconds`` (and ``min_calls``), after ``warmup``."""
-    for _ in range(warmup):
+ROUNDS = 8  # chunks per row in ``alternated_rates``: the median of 8 is steady, the cost small
+
+
+def alternated_rates(fns: dict[str, Callable[[], object]], seconds: float, device: str = "cpu",
+                     rounds: int = ROUNDS, warmup: int = 3) -> dict[str, float]:
+    """Calls per second of each of ``fns``, run in turn in ``rounds`` chunks of about
+    ``seconds / rounds`` each (the chunk's call count set from one timed call after ``warmup``);
+    per fn the median chunk's rate. The CPU's clock is this thread's CPU time; a CUDA device's
+    the wall clock between synchronisations (see the module docstring)."""
+    cuda = torch.device(device).type == "cuda"
+
+    def clock() -> float:
+        if cuda:
+            torch.cuda.synchronize()
+            return time.perf_counter()
+        return time.thread_time()
+
+    calls = {}
+    for name, fn in fns.items():
+        for _ in range(warmup):
+            fn()
+        t0 = clock()
         fn()
-    n, t0 = 0, time.perf_counter()
-    while True:
-        fn()
-        n += 1
-        dt = time.perf_counter() - t0
-        if n >= min_calls and dt >= seconds:
-            return n / dt
+        calls[name] = max(1, math.ceil(seconds / rounds / max(clock() - t0, 1e-6)))
+    chunks: dict[str, list[float]] = {name: [] for name in fns}
+    for _ in range(rounds):
+        for name, fn in fns.items():
+            t0 = clock()
+            for _ in range(calls[name]):
+                fn()
+            chunks[name].append(calls[name] / max(clock() - t0, 1e-9))
+    return {name: statistics.median(r) for name, r in chunks.items()}
 
 
 def filled_buffer(cfg, n: int, generator: torch.Generator):
@@ -78,11 +109,19 @@ def filled_buffer(cfg, n: int, generator: torch.Generator):
     return rb
 
 
-def learner_rows(cfg, seconds: float, fill: int) -> dict[str, float]:
-    """``update`` and ``sample+update+prio`` rates of ``buv``'s ``Learner`` for ``cfg``."""
+def update_rows(cfg, seconds: float, fill: int) -> dict[str, float | None]:
+    """``floor``, ``update`` and ``sample+update+prio`` rates for ``cfg``, measured in turn
+    (``alternated_rates``); ``floor`` is None for an algorithm without one."""
     from buv.algorithms import Learner, get_algorithm
+    from buv.bench.floor import FLOORS, random_batch
     from buv.envs import make_env
 
+    fns: dict[str, Callable[[], object]] = {}
+    if cfg.algo.name in FLOORS:
+        torch.manual_seed(0)
+        floor = FLOORS[cfg.algo.name](cfg.algo, cfg.target_update, cfg.model)
+        floor_batch = random_batch(cfg.algo.batch_size, cfg.model, torch.Generator().manual_seed(0))
+        fns["floor"] = lambda: floor.update(*floor_batch)
     torch.manual_seed(0)
     spec = make_env(1, cfg=cfg.env).action_spec
     entry = get_algorithm(cfg.algo.name)
@@ -98,20 +137,11 @@ def learner_rows(cfg, seconds: float, fill: int) -> dict[str, float]:
         learner.update(sample)
         rb.update_tensordict_priority(sample)
 
-    return {"update": rate(lambda: learner.update(batch), seconds),
-            "sample+update+prio": rate(full, seconds)}
-
-
-def floor_rate(cfg, seconds: float) -> float | None:
-    """The plain-torch floor's updates/s, or None for an algorithm without one."""
-    from buv.bench.floor import FLOORS, random_batch
-
-    if cfg.algo.name not in FLOORS:
-        return None
-    torch.manual_seed(0)
-    floor = FLOORS[cfg.algo.name](cfg.algo, cfg.target_update, cfg.model)
-    batch = random_batch(cfg.algo.batch_size, cfg.model, torch.Generator().manual_seed(0))
-    return rate(lambda: floor.update(*batch), seconds)
+    fns["update"] = lambda: learner.update(batch)
+    fns["sample+update+prio"] = full
+    rates = alternated_rates(fns, seconds, cfg.device)
+    return {"floor": rates.get("floor"), "update": rates["update"],
+            "sample+update+prio": rates["sample+update+prio"]}
 
 
 def loop_rates(cfg_overrides: list[str], algo: str, frames: int) -> dict[str, float]:
@@ -142,8 +172,8 @@ def bench_train(algos: list[str], seconds: float, loop_frames: int, sb3_steps: i
     rows = []
     for algo in algos:
         cfg = train_config(algo, [*LOOP_OVERRIDES, *overrides])
-        row: dict = {"algo": algo, "batch": cfg.algo.batch_size, "floor": floor_rate(cfg, seconds)}
-        row.update(learner_rows(cfg, seconds, fill))
+        row: dict = {"algo": algo, "batch": cfg.algo.batch_size}
+        row.update(update_rows(cfg, seconds, fill))
         row.update(loop_rates([*LOOP_OVERRIDES, *overrides], algo, loop_frames))
         row["SB3"] = None
         if sb3:
@@ -173,4 +203,4 @@ def format_train_rows(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["bench_train", "format_train_rows", "rate", "train_config"]
+__all__ = ["alternated_rates", "bench_train", "format_train_rows", "train_config"]
