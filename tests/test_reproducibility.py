@@ -32,17 +32,24 @@ def tiny(algo: str, replay: str, supervised: bool, seed: int = 0):
         "env": {"task": {"max_steps": 20}, "disturbance": DISTURBED}})
 
 
-@pytest.mark.parametrize("algo", buv.algorithms.ALGORITHMS)
-def test_same_seed_gives_identical_metrics(tmp_path, algo):
-    for replay, supervised in (("prioritized", True), ("uniform", False), ("prioritized", False),
-                               ("uniform", True)):
-        runs = []
-        for i in range(2):
-            run_dir = tmp_path / f"{replay}-{supervised}-{i}"
-            train(tiny(algo, replay, supervised), run_dir)
-            runs.append(metrics_rows(run_dir))
-        assert runs[0] == runs[1], (algo, replay, supervised)
-        assert any(r.get("loss/loss_critic") for r in runs[0])  # updates ran
+# Every algorithm with each replay kind and each supervision state (pairwise: prioritized with
+# the PID, uniform without), and every cross of replay and supervision for DDPG: the replay's and
+# the supervisor's random streams are the run's, not the algorithm's. One case per test, so that
+# the workers share them out.
+SAME_SEED_CASES = [(algo, replay, supervised) for algo in buv.algorithms.ALGORITHMS
+                   for replay, supervised in (("prioritized", True), ("uniform", False))]
+SAME_SEED_CASES += [("ddpg", "prioritized", False), ("ddpg", "uniform", True)]
+
+
+@pytest.mark.parametrize(("algo", "replay", "supervised"), SAME_SEED_CASES)
+def test_same_seed_gives_identical_metrics(tmp_path, algo, replay, supervised):
+    runs = []
+    for i in range(2):
+        run_dir = tmp_path / str(i)
+        train(tiny(algo, replay, supervised), run_dir)
+        runs.append(metrics_rows(run_dir))
+    assert runs[0] == runs[1]
+    assert any(r.get("loss/loss_critic") for r in runs[0])  # updates ran
 
 
 def test_different_seeds_give_different_runs(tmp_path):
