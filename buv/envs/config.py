@@ -5,6 +5,8 @@ transforms' sections) and ``env_config``, which builds and checks one, apart fro
 from __future__ import annotations
 
 import copy
+import dataclasses
+import functools
 import pickle
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -100,10 +102,10 @@ def env_config(cfg: EnvConfig | Mapping | DictConfig | None = None, **overrides)
     key = _value_key(cfg, overrides)
     if key is not None and key in _CHECKED:
         return copy.deepcopy(_CHECKED[key])
-    schema = OmegaConf.structured(EnvConfig)
-    parts = [schema]
-    if cfg is not None:
-        parts.append(OmegaConf.structured(cfg) if isinstance(cfg, EnvConfig) else cfg)
+    parts = [_schema()]
+    if cfg is not None:  # a dataclass as plain values: the schema's merge checks their types
+        parts.append(OmegaConf.create(dataclasses.asdict(cfg)) if isinstance(cfg, EnvConfig)
+                     else cfg)
     if overrides:
         parts.append(OmegaConf.create(_dotted_to_nested(overrides)))
     try:
@@ -120,6 +122,13 @@ def env_config(cfg: EnvConfig | Mapping | DictConfig | None = None, **overrides)
 
 
 _CHECKED: dict[bytes, EnvConfig] = {}
+
+
+@functools.cache
+def _schema() -> DictConfig:
+    """The typed schema, built once per process (``OmegaConf.merge`` copies its first argument,
+    so the one instance is never changed); building it was a third of an unseen config's check."""
+    return OmegaConf.structured(EnvConfig)
 
 
 def _value_key(cfg, overrides: dict) -> bytes | None:
