@@ -20,7 +20,9 @@ Usable without Hydra: ``load_config({"algo": {"name": <a registry name>}, "total
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
+import functools
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field, is_dataclass
@@ -230,10 +232,9 @@ def load_config(cfg: DictConfig | Mapping[str, Any] | TrainConfig | None = None)
     schema, convert to dataclasses and validate. Wrong keys, types and values raise
     ``ConfigError`` naming the key. Hydra's own ``hydra`` node, if present, is ignored. The
     ``algo`` section is typed by the config dataclass of the entry its ``name`` names."""
-    schema = OmegaConf.structured(TrainConfig)
     try:
-        if isinstance(cfg, TrainConfig):
-            node = OmegaConf.structured(cfg)
+        if isinstance(cfg, TrainConfig):  # as plain values: the schema's merge checks their types
+            node = OmegaConf.create(dataclasses.asdict(cfg))
         elif cfg is not None:
             node = cfg if isinstance(cfg, DictConfig) else OmegaConf.create(dict(cfg))
             node = OmegaConf.masked_copy(node, [k for k in node.keys() if k != "hydra"]) \
@@ -247,7 +248,7 @@ def load_config(cfg: DictConfig | Mapping[str, Any] | TrainConfig | None = None)
               f"the algorithm whose config this is, a {getattr(typed, '__name__', typed)} "
               f"(choose the algorithm with algo={name}, which brings its "
               f"{entry.config.__name__})")
-        schema.algo = OmegaConf.structured(entry.config)
+        schema = _schema(entry.name)
         _check_known_keys(node, schema)
         merged = OmegaConf.merge(schema, node)
         out: TrainConfig = OmegaConf.to_object(merged)
@@ -261,6 +262,16 @@ def load_config(cfg: DictConfig | Mapping[str, Any] | TrainConfig | None = None)
         raise ConfigError(f"{key}: {head}" if key else head) from err
     out.validate()
     return out
+
+
+@functools.cache
+def _schema(algo: str) -> DictConfig:
+    """The typed schema with ``algo`` typed by that entry's dataclass, built once per process per
+    algorithm (``OmegaConf.merge`` copies its first argument, so the one instance is never
+    changed); building it was most of a config's check."""
+    schema = OmegaConf.structured(TrainConfig)
+    schema.algo = OmegaConf.structured(get_algorithm(algo).config)
+    return schema
 
 
 def to_container(cfg: TrainConfig) -> dict:
