@@ -276,7 +276,8 @@ def _schema(algo: str) -> DictConfig:
 
 def to_container(cfg: TrainConfig) -> dict:
     """The config as plain dicts (for logging, hashing, saving)."""
-    return OmegaConf.to_container(OmegaConf.structured(cfg), resolve=True)
+    # from plain values: a structured copy of the whole schema was a fifth of a short run's time
+    return OmegaConf.to_container(OmegaConf.create(dataclasses.asdict(cfg)), resolve=True)
 
 
 def schema_defaults(algo: str | None = None) -> dict:
