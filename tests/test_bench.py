@@ -7,7 +7,7 @@ import pytest
 import torch
 from conftest import ok, run_m
 
-from buv.algorithms import ALGORITHMS
+from buv.algorithms import ALGORITHMS, get_algorithm
 from buv.bench import main
 
 
@@ -62,6 +62,35 @@ def test_alternated_rates_count_this_threads_cpu_time_not_the_wall_clock():
     rates = alternated_rates({"spin": spin, "sleep": lambda: time.sleep(5e-4)}, seconds=0.02)
     assert rates["spin"] <= 1000
     assert rates["sleep"] > 10 * rates["spin"]
+
+
+@pytest.mark.parametrize("algo", list(ALGORITHMS))
+def test_sb3_baseline_gets_buvs_settings_where_the_algorithm_has_them(algo):
+    """SB3's model (SB3 or its contrib package) has the config's batch, gamma, rate and Fig. 4
+    widths, TD3's delay and smoothing, and its actor steps as often as buv's (CrossQ: every
+    update, not SB3's every third); REDQ has no SB3 counterpart."""
+    pytest.importorskip("sb3_contrib")
+    from buv.bench.sb3 import sb3_class, sb3_model
+    from buv.bench.train import LOOP_OVERRIDES, train_config
+
+    cls = sb3_class(algo)
+    assert (cls is None) == (algo == "redq")
+    if cls is None:
+        return
+    assert cls.__name__.lower() == algo
+    cfg = train_config(algo, LOOP_OVERRIDES)
+    model = sb3_model(cfg)
+    a = cfg.algo
+    assert (model.batch_size, model.gamma, model.learning_rate) == (a.batch_size, a.gamma,
+                                                                    a.actor_lr)
+    assert model.policy_kwargs["net_arch"]["pi"] == list(cfg.model.actor_hidden)
+    if hasattr(model, "policy_delay"):
+        assert model.policy_delay == get_algorithm(algo).policy_delay(a)
+    if algo == "td3":
+        assert (model.target_policy_noise, model.target_noise_clip) == (a.policy_noise,
+                                                                        a.noise_clip)
+    if algo != "crossq":  # CrossQ has no target networks, so no tau
+        assert model.tau == cfg.target_update.tau
 
 
 def test_bench_solve_runs_and_censors_the_unsolved(capsys):
