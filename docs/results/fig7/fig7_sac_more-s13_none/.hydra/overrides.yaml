@@ -1,0 +1,4 @@
+- experiment=fig7
+- +fig7_algo=sac
+- supervision=none
+- seed=13
