@@ -65,15 +65,14 @@ def sb3_model(cfg, seed: int = 0, learning_starts: int = 100, defaults: bool = F
             policy_kwargs={"net_arch": {"pi": list(m.actor_hidden),
                                         "qf": [m.critic_embed, *m.critic_hidden]},
                            "activation_fn": nn.ReLU6})
-        # The algorithm's own options, where both have them (TD3's delay and smoothing noise,
-        # SAC's temperature): read from the config, matched to SB3's constructor.
-        own = inspect.signature(cls).parameters
-        if "policy_delay" in own:
-            args.update(policy_delay=get_algorithm(name).policy_delay(a))
-        if "target_policy_noise" in own and hasattr(a, "policy_noise"):
+        # The algorithm's own options (the actor's delay, TD3's smoothing noise, SAC's
+        # temperature): read from the config, then kept where SB3's constructor has them.
+        args.update(policy_delay=get_algorithm(name).policy_delay(a))
+        if hasattr(a, "policy_noise"):
             args.update(target_policy_noise=a.policy_noise, target_noise_clip=a.noise_clip)
-        if "ent_coef" in own and hasattr(a, "alpha_init"):
+        if hasattr(a, "alpha_init"):
             args.update(ent_coef=a.alpha_init if a.fixed_alpha else f"auto_{a.alpha_init}")
+        own = inspect.signature(cls).parameters
         args = {k: v for k, v in args.items() if k in own}
     args.update(kwargs)
     model = cls("MlpPolicy", env, **args)

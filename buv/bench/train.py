@@ -139,9 +139,7 @@ def update_rows(cfg, seconds: float, fill: int) -> dict[str, float | None]:
 
     fns["update"] = lambda: learner.update(batch)
     fns["sample+update+prio"] = full
-    rates = alternated_rates(fns, seconds, cfg.device)
-    return {"floor": rates.get("floor"), "update": rates["update"],
-            "sample+update+prio": rates["sample+update+prio"]}
+    return {"floor": None, **alternated_rates(fns, seconds, cfg.device)}
 
 
 def loop_rates(cfg_overrides: list[str], algo: str, frames: int) -> dict[str, float]:
