@@ -120,9 +120,10 @@ def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[f
 
 
 # --- start sets ------------------------------------------------------------------------------------
-# An evaluation reports eq. 7's reward: a training-only penalty on the residual's correction
-# (``env.residual.penalty``) is off in every env these two build.
-_EQ7_REWARD = {"residual.penalty": 0.0}
+# An evaluation reports eq. 7's reward: the training-only terms (the residual's correction cost
+# ``env.residual.penalty``, the extra position weight ``env.reward.train_rho2``) are off in every
+# env these two build.
+_EQ7_REWARD = {"residual.penalty": 0.0, "reward.train_rho2": 0.0}
 
 
 def fixed_starts(env_cfg: EnvConfig, **overrides) -> EnvConfig:

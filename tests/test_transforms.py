@@ -259,6 +259,31 @@ def test_residual_penalty_takes_the_squared_correction_off_the_reward_and_evalua
         env_config(None, residual={"enabled": True, "penalty": -1.0})
 
 
+def test_train_rho2_weighs_the_position_error_more_in_training_and_evaluations_drop_it():
+    """``reward.train_rho2``: the training reward's position term is -(rho_2 + train_rho2) ||dP||
+    (the other terms as eq. 7's); every evaluation env reports eq. 7 with rho_2 alone."""
+    from buv import evaluation
+    from buv.envs import env_config
+    from buv.validation import ConfigError
+
+    out = {}
+    for extra in (0.0, 8.0):
+        ec = env_config(None, reward={"train_rho2": extra})
+        env = buv.make_env(4, cfg=ec, seed=0)
+        td = env.reset()
+        out[extra] = env.step(td.set("action", torch.full((4, 2), 0.3)))["next"]
+    assert torch.equal(out[0.0]["target_body"], out[8.0]["target_body"])
+    rho2 = env_config(None).reward.rho2
+    torch.testing.assert_close(out[8.0]["reward_position"], out[0.0]["reward_position"] * (rho2 + 8.0) / rho2)
+    torch.testing.assert_close(out[8.0]["reward"] - out[0.0]["reward"],
+                               out[8.0]["reward_position"] - out[0.0]["reward_position"])
+    assert (out[8.0]["reward"] < out[0.0]["reward"]).all()  # every start is off the target
+    for starts in (evaluation.fixed_starts, evaluation.random_starts):
+        assert starts(ec).reward.train_rho2 == 0.0 and ec.reward.train_rho2 == 8.0
+    with pytest.raises(ConfigError, match=r"reward.train_rho2=-1.0"):
+        env_config(None, reward={"train_rho2": -1.0})
+
+
 def test_residual_state_is_zeroed_only_for_the_vehicles_reset():
     from buv.transforms import ResidualPID
 

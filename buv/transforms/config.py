@@ -46,10 +46,11 @@ class RewardConfig:
     rho2: float = 2.0  # rho_2 [1/m]: weight of the position error ||dP||
     rho3: list[float] = field(default_factory=lambda: [1.0, 1.0])  # rho_3 = diag(u, r) [SI]: energy regulariser on v = [u, r_z]
     lost_penalty: float = -50.0  # added once when the target is lost (termination); ~ -1/(1 - gamma) for the default gamma 0.98: losing the target must not pay
+    train_rho2: float = 0.0  # [1/m] training only: added to rho_2 in the reward the agent learns from, so a millimetre of tracking error weighs more against the in-tolerance bonus; every evaluation reports eq. 7 with rho_2 alone
 
     def validate(self, prefix: str = "reward") -> None:
         number(join(prefix, "r0"), self.r0)
-        for name in ("rho1", "rho2"):
+        for name in ("rho1", "rho2", "train_rho2"):
             number(join(prefix, name), getattr(self, name), lo=0)
         check(join(prefix, "rho3"), self.rho3,
               len(self.rho3) == 2 and all(0 <= w < float("inf") for w in self.rho3),

@@ -32,7 +32,7 @@ class TrackingReward(Transform):
         return {
             "reward_bonus": c.r0 * td.get("in_tolerance").to(tb.dtype),
             "reward_heading": -c.rho1 * tb[..., 2:3].abs(),
-            "reward_position": -c.rho2 * (tb[..., :2] - self.p_c).norm(dim=-1, keepdim=True),
+            "reward_position": -(c.rho2 + c.train_rho2) * (tb[..., :2] - self.p_c).norm(dim=-1, keepdim=True),
             "reward_energy": -(v * v * self.rho3).sum(-1, keepdim=True),
             "reward_lost": c.lost_penalty * td.get("terminated").to(tb.dtype),
         }
