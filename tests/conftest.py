@@ -75,7 +75,9 @@ def _fork_server(env: dict[str, str]) -> ForkServer | None:
     if os.environ.get("BUV_TEST_FORK", "1") == "0" or env.get("PYTHONPATH") != base["PYTHONPATH"]:
         return None
     if "server" not in _FORK:
-        _FORK["server"] = ForkServer(base, Path(tempfile.mkdtemp(prefix="buv-fork-")))
+        tmp = tempfile.mkdtemp(prefix="buv-fork-")
+        atexit.register(shutil.rmtree, tmp, ignore_errors=True)  # after close (atexit is LIFO): socket, log, dir
+        _FORK["server"] = ForkServer(base, Path(tmp))
         atexit.register(_FORK["server"].close)
     return _FORK["server"]
 
