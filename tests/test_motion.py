@@ -300,6 +300,25 @@ def test_seed_goal_needs_reward_and_success_at_the_pids_and_the_line_and_walk_ex
     assert "| random_walk | 0 | 100.0 | 100.0 | 0.50 | 0.50 | 9.0 | 10.0 | yes |" in text
     assert "missed: seed 0: line; seed 1: static, random_walk." in text
     assert "by 0 of 2 seeds" in text
+    # a further baseline gets the count alone: here one the policy beats everywhere but the line
+    weak = [_goal_rows(c, c, float("nan"), "pid-stiff", 90.0, [True, False, False, False], 12.0)
+            for c in ("static", "line", "random_walk")]
+    df = pd.concat([df, *weak], ignore_index=True)
+    text = "\n".join(_seed_goal({"comparison": {"baselines": ["pid", "pid-stiff"]}}, df))
+    assert "missed: seed 0: line; seed 1: static, random_walk." in text  # the table is pid's
+    assert text.endswith("Against pid-stiff: goal met on every condition by 1 of 2 seeds; "
+                         "missed: seed 0: line.")
+
+
+def test_section7_pids_are_the_tuned_gains_and_those_with_p_and_d_stiffer():
+    from buv.control import PIDConfig
+    from buv.experiments.section7 import BASELINES, STIFFNESS, pids
+
+    tuned, stiff = (u.controller.info["gains"] for u in pids())
+    assert [(u.group, u.controller.label) for u in pids()] == [(b, b) for b in BASELINES]
+    assert BASELINES == ("pid", "pid-stiff")
+    assert tuned == PIDConfig().to_dict() and STIFFNESS == 1.5
+    assert stiff == pytest.approx({**tuned, "p_r": 7.56, "d_r": 14.4, "p_x": 32.4, "d_x": 66.6})
 
 
 def test_section7_study_runs_through_its_command_and_the_report_recomputes_it(robust_run, tmp_path):
@@ -311,5 +330,7 @@ def test_section7_study_runs_through_its_command_and_the_report_recomputes_it(ro
                  "--scenarios", "static", "line", "--resamples", "20"]) == 0
     table = (out / TABLE_FILE).read_text()
     assert "## The goal per policy seed" in table and "| line-gompertz | 0 |" in table
+    assert "| line | pid-stiff |" in table and "Against pid-stiff: goal met" in table
     assert report_study(out) == table
     assert main(["--checkpoints", str(robust_run), "--out", str(out), "--scenarios", "circle"]) == 2
+    assert main(["--checkpoints", str(robust_run), "--out", str(out), "--stiffness", "0"]) == 2

@@ -1,5 +1,5 @@
 """``python -m buv.experiments.section7``: Section VII (and Table III's disturbances) as an
-evaluation-only study -- the trained policies (one checkpoint per seed) against the tuned PID on
+evaluation-only study -- the trained policies (one checkpoint per seed) against two PIDs on
 every evaluation scenario, from held-out random starts, with the Gompertz shaping off and, for the
 scenarios of ``eval=section7``, on.
 
@@ -13,8 +13,18 @@ targets); then static, line, random_walk and push_line with the shaping of eq. 2
 (``<name>-gompertz``: what the paper deploys). The starts come from the study's eval seed, never
 from a training run's validation stream (``best.pt`` was chosen there), so they are held out.
 
+The PIDs (``pids``): ``pid``, the tuned default ``PIDConfig()`` (the grid-search winner on the
+static target, docs/model.md), and ``pid-stiff``, the same gains with the P and D terms of both
+loops times ``STIFFNESS`` (1.5; the integral gains unchanged). The tuned PID is tuned for a static
+target; the stiffer one is what a control engineer would try first on a moving one, so a policy's
+gain over ``pid`` alone can be a gain any stiffer PID gets. 1.5 was chosen on the validation
+stream (eval seed 1) from P and D times {0.75, 1, 1.5, 2, 3, 4}: the lowest random-walk tracking
+error of the six (36.1 mm; the tuned gains 36.5) and line success 0.98 (the tuned gains 0.61),
+never on the reported test starts of eval seed 0.
+
 Besides the policy-minus-PID table of every study (``buv.experiments.studies``), the report has the
-goal of issue 19 per policy seed (``seed_goal``): in each condition the policy's mean cumulative
+goal of issue 19 per policy seed (``seed_goal``), against the tuned ``pid`` (the goal's bar; a
+line gives the count against ``pid-stiff``): in each condition the policy's mean cumulative
 reward at least the PID's and its success rate not below the PID's, on the line target success from
 at least 80% of the starts, and on the random walk a mean tracking error (from the first reach on)
 below the PID's.
@@ -22,6 +32,7 @@ below the PID's.
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 
 import torch
@@ -39,10 +50,12 @@ from buv.experiments.studies import (
     study_parser,
 )
 
-__all__ = ["GOMPERTZ_SCENARIOS", "grid", "main"]
+__all__ = ["BASELINES", "GOMPERTZ_SCENARIOS", "STIFFNESS", "grid", "main", "pids"]
 
 GOMPERTZ_SCENARIOS = ("static", "line", "random_walk", "push_line")  # buv/conf/eval/section7.yaml's
-BASELINE = "pid"
+BASELINES = ("pid", "pid-stiff")  # the first is the goal's bar
+STIFFNESS = 1.5  # pid-stiff's P and D gains over the tuned ones (module docstring)
+STIFF_GAINS = ("p_r", "d_r", "p_x", "d_x")
 
 
 def grid(random_starts: int = 64, gompertz: bool = True,
@@ -59,6 +72,14 @@ def grid(random_starts: int = 64, gompertz: bool = True,
     return out
 
 
+def pids(stiffness: float = STIFFNESS, base_env=None) -> list[Unit]:
+    """The two PID baselines (``BASELINES``), each its own group, in the env config ``base_env``."""
+    tuned = PIDConfig()
+    stiff = dataclasses.replace(tuned, **{k: stiffness * getattr(tuned, k) for k in STIFF_GAINS})
+    return [Unit(pid_controller(c, label, base_env), label)
+            for c, label in zip((tuned, stiff), BASELINES, strict=True)]
+
+
 def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)
     p = study_parser("section7", __doc__)
@@ -68,20 +89,24 @@ def main(argv: list[str] | None = None) -> int:
                    help="leave out the shaped (eq. 21) conditions")
     p.add_argument("--scenarios", nargs="+", default=["all"],
                    help=f"scenarios (all: {', '.join(SCENARIOS)})")
+    p.add_argument("--stiffness", type=float, default=STIFFNESS,
+                   help=f"pid-stiff's P and D gains over the tuned PID's, > 0 ({STIFFNESS})")
     a = p.parse_args(argv)
 
     def body() -> str:
         if a.random_starts < 1 or a.resamples < 1:
             raise StudyError("--random-starts and --resamples must be >= 1")
+        if not a.stiffness > 0 or a.stiffness == float("inf"):
+            raise StudyError(f"--stiffness={a.stiffness}: must be a finite number > 0")
         try:
             conditions = grid(a.random_starts, not a.no_gompertz, a.scenarios)
         except ScenarioError as err:
             raise StudyError(str(err)) from err
         units = load_policies(a.checkpoints, a.checkpoint_name)
-        pid = Unit(pid_controller(PIDConfig(), BASELINE, units[0].controller.base_env), BASELINE)
         return run_study(
-            "section7", conditions, [*units, pid], a.out, a.seed,
-            {"kind": "policy_vs_baselines", "baselines": [BASELINE], "keys": ["condition"],
+            "section7", conditions, [*units, *pids(a.stiffness, units[0].controller.base_env)],
+            a.out, a.seed,
+            {"kind": "policy_vs_baselines", "baselines": list(BASELINES), "keys": ["condition"],
              "resamples": a.resamples, "bootstrap_seed": a.seed, "seed_goal": True},
             config=dict(vars(a)))
 

@@ -397,11 +397,11 @@ LINE_SUCCESS_GOAL = 0.8  # issue 19: the policy succeeds on the line target from
 
 def _seed_goal(study: dict, df: pd.DataFrame) -> list[str]:
     """Per policy seed and condition: the policy's mean cumulative reward and success rate beside
-    the baseline's on the same episodes, and whether it meets the goal of
+    the first baseline's (the goal's bar) on the same episodes, and whether it meets the goal of
     ``buv.experiments.section7`` (reward >= and success >= the baseline's; on ``line`` success
-    >= ``LINE_SUCCESS_GOAL``; on ``random_walk`` a lower mean tracking error)."""
-    (base,) = study["comparison"]["baselines"]
-    pol, ref = df[df.controller == POLICY], df[df.controller == base]
+    >= ``LINE_SUCCESS_GOAL``; on ``random_walk`` a lower mean tracking error); then, against each
+    further baseline, how many seeds meet the same goal."""
+    base, *others = study["comparison"]["baselines"]
     lines = ["## The goal per policy seed", "",
              f"Each seed's policy against {base} on the same episodes: mean cumulative reward, "
              "success rate, and (random walk) the mean tracking error from the first reach on "
@@ -410,6 +410,19 @@ def _seed_goal(study: dict, df: pd.DataFrame) -> list[str]:
              f"an error below {base}'s.", "",
              f"| condition | seed | reward | {base} reward | success | {base} success | "
              f"err mean [mm] | {base} err mean [mm] | meets |", "|" + "---|" * 9]
+    rows, summary = _goal_against(df, base)
+    lines += [*rows, "", summary]
+    for other in others:
+        if other in set(df["controller"]):
+            lines.append(_goal_against(df, other)[1].replace("Goal met", f"Against {other}: goal met", 1))
+    return lines
+
+
+def _goal_against(df: pd.DataFrame, base: str) -> tuple[list[str], str]:
+    """The per-seed rows of ``_seed_goal`` against the baseline ``base`` and the sentence that
+    counts the seeds meeting the goal on every condition."""
+    pol, ref = df[df.controller == POLICY], df[df.controller == base]
+    rows: list[str] = []
     met: dict[int, list[str]] = {}
     for cond, g in pol.groupby("condition", sort=False):
         r = ref[ref.condition == cond]
@@ -426,14 +439,14 @@ def _seed_goal(study: dict, df: pd.DataFrame) -> list[str]:
                 ok = ok and math.isfinite(pe) and pe < re
             if not ok:
                 met.setdefault(int(seed), []).append(cond)
-            lines.append(f"| {cond} | {int(seed)} | {pr:.1f} | {rr:.1f} | {ps:.2f} | {rs:.2f} | "
-                         f"{_num(pe, '{:.1f}')} | {_num(re, '{:.1f}')} | {'yes' if ok else 'no'} |")
+            rows.append(f"| {cond} | {int(seed)} | {pr:.1f} | {rr:.1f} | {ps:.2f} | {rs:.2f} | "
+                        f"{_num(pe, '{:.1f}')} | {_num(re, '{:.1f}')} | {'yes' if ok else 'no'} |")
     seeds = sorted(int(s) for s in pol["policy_seed"].unique())
-    lines += ["", "Goal met on every condition by "
-              f"{sum(s not in met for s in seeds)} of {len(seeds)} seeds"
-              + ("." if not met else "; missed: " + "; ".join(
-                  f"seed {s}: {', '.join(c)}" for s, c in sorted(met.items())) + ".")]
-    return lines
+    summary = ("Goal met on every condition by "
+               f"{sum(s not in met for s in seeds)} of {len(seeds)} seeds"
+               + ("." if not met else "; missed: " + "; ".join(
+                   f"seed {s}: {', '.join(c)}" for s, c in sorted(met.items())) + "."))
+    return rows, summary
 
 
 SMOOTHNESS = (("tv_per_step", "TV / step", "{:.3f}"), ("reversals_per_step", "reversals / step", "{:.3f}"),
