@@ -300,10 +300,17 @@ def test_seed_goal_needs_reward_and_success_at_the_pids_and_the_line_and_walk_ex
     assert "| random_walk | 0 | 100.0 | 100.0 | 0.50 | 0.50 | 9.0 | 10.0 | yes |" in text
     assert "missed: seed 0: line; seed 1: static, random_walk." in text
     assert "by 0 of 2 seeds" in text
+    # a shaped condition (eq. 21) is not in the goal, however far behind the policy is there
+    shaped = [_goal_rows("line-gompertz", "line", 0, "policy", -90.0, False, 9.0),
+              _goal_rows("line-gompertz", "line", float("nan"), "pid", 100.0, True, 9.0)]
+    df = pd.concat([df.assign(gompertz=False), *(d.assign(gompertz=True) for d in shaped)],
+                   ignore_index=True)
+    text = "\n".join(_seed_goal({"comparison": {"baselines": ["pid"]}}, df))
+    assert "line-gompertz" not in text and "missed: seed 0: line; seed 1: static, random_walk." in text
     # a further baseline gets the count alone: here one the policy beats everywhere but the line
     weak = [_goal_rows(c, c, float("nan"), "pid-stiff", 90.0, [True, False, False, False], 12.0)
             for c in ("static", "line", "random_walk")]
-    df = pd.concat([df, *weak], ignore_index=True)
+    df = pd.concat([df, *(d.assign(gompertz=False) for d in weak)], ignore_index=True)
     text = "\n".join(_seed_goal({"comparison": {"baselines": ["pid", "pid-stiff"]}}, df))
     assert "missed: seed 0: line; seed 1: static, random_walk." in text  # the table is pid's
     assert text.endswith("Against pid-stiff: goal met on every condition by 1 of 2 seeds; "
@@ -329,7 +336,8 @@ def test_section7_study_runs_through_its_command_and_the_report_recomputes_it(ro
     assert main(["--checkpoints", str(robust_run), "--out", str(out), "--random-starts", "2",
                  "--scenarios", "static", "line", "--resamples", "20"]) == 0
     table = (out / TABLE_FILE).read_text()
-    assert "## The goal per policy seed" in table and "| line-gompertz | 0 |" in table
+    goal = table.split("## The goal per policy seed")[1]
+    assert "| line | 0 |" in goal and "| line-gompertz | 0 |" not in goal  # shaped: not in the goal
     assert "| line | pid-stiff |" in table and "Against pid-stiff: goal met" in table
     assert report_study(out) == table
     assert main(["--checkpoints", str(robust_run), "--out", str(out), "--scenarios", "circle"]) == 2

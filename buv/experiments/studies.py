@@ -400,14 +400,19 @@ def _seed_goal(study: dict, df: pd.DataFrame) -> list[str]:
     the first baseline's (the goal's bar) on the same episodes, and whether it meets the goal of
     ``buv.experiments.section7`` (reward >= and success >= the baseline's; on ``line`` success
     >= ``LINE_SUCCESS_GOAL``; on ``random_walk`` a lower mean tracking error); then, against each
-    further baseline, how many seeds meet the same goal."""
+    further baseline, how many seeds meet the same goal. The goal is stated on the unshaped
+    conditions (issue 19: every scenario of ``scenarios=all``): those with eq. 21's shaping on are
+    left out of it (their differences are in the policy-minus-PID table)."""
     base, *others = study["comparison"]["baselines"]
+    if "gompertz" in df:
+        df = df[~df["gompertz"].astype(bool)]
     lines = ["## The goal per policy seed", "",
              f"Each seed's policy against {base} on the same episodes: mean cumulative reward, "
              "success rate, and (random walk) the mean tracking error from the first reach on "
              f"[mm] (over the reached episodes). 'meets': reward >= and success >= {base}'s; on "
              f"the line target also success >= {LINE_SUCCESS_GOAL:.0%}; on the random walk also "
-             f"an error below {base}'s.", "",
+             f"an error below {base}'s. The conditions with eq. 21's shaping on are not in the "
+             "goal (it is stated on `scenarios=all`).", "",
              f"| condition | seed | reward | {base} reward | success | {base} success | "
              f"err mean [mm] | {base} err mean [mm] | meets |", "|" + "---|" * 9]
     rows, summary = _goal_against(df, base)
