@@ -400,10 +400,49 @@ def _gompertz(root: Path, seed: int) -> Claim:
     return claim
 
 
+MOVING = ("line", "random_walk", "push_line")  # Section VII's moving targets
+
+
+def _section7(root: Path, seed: int, first: int) -> list[Claim]:
+    """Section VII on the moving targets, from the evaluation-only studies of ``section7/``: the
+    paper's static-trained policy (``static``: Fig. 7's DDPG + PID arm) against the tuned PID, and,
+    where committed, ours (``residual``: ``experiment=residual``) against each PID of its study."""
+    from buv.experiments.studies import _read
+
+    claims = []
+    for sub, paper, setting in (
+            ("static", "The trained policy tracks moving targets (a line, a random walk, a moving "
+             "target while the vehicle is pushed) better than the PID (Sec. VII)",
+             "the paper's static-trained policy (Fig. 7's DDPG + PID arm, 5 seeds); 64 held-out "
+             "random starts per target, 400 steps, shaping off; reward, PID -> policy"),
+            ("residual", "(ours) The same for the PID plus a learned correction",
+             "`experiment=residual` (5 seeds: trained on a mixture of static and moving targets, "
+             "the PID inside the env, the policy adds at most +-0.3 per fin); the same episodes")):
+        if not (root / "section7" / sub / "study.json").is_file():
+            continue
+        study, df = _read(root / "section7" / sub)
+        bases = [b for b in study["comparison"]["baselines"] if b in set(df["controller"])]
+        setting += "; against the tuned PID" + (
+            " and `pid-stiff` (its P and D gains x1.5, chosen on the validation stream)"
+            if "pid-stiff" in bases else "")
+        pairs = [(c, b) for b in bases for c in MOVING]
+        ends = [_paired(df[df.condition == c], "cumulative_reward", len(pairs), seed, "{:+.1f}",
+                        +1, c if len(bases) == 1 else f"{c} vs {b}", baseline=b)
+                for c, b in pairs]
+        claim = Claim(str(first + len(claims)), paper, setting,
+                      f"{df.loc[df.controller == 'policy', 'unit'].nunique()} policies x 64 episodes",
+                      ends, interval_family=True)
+        won = [e.name for e in ends if e.verdict() == "**supported**"]
+        claim.note = (f"The policy ahead on: {', '.join(won) or 'none'}; the full per-condition "
+                      "table and the per-seed goal: the study's table.md")
+        claims.append(claim)
+    return claims
+
+
 # --- the table -------------------------------------------------------------------------------------
 def build_claims(results: str | Path, seed: int = 0) -> str:
     """The claims table (markdown) from ``results`` (``docs/results``: fig7, table2, table3,
-    gompertz, fig7_schedule)."""
+    gompertz, fig7_schedule; section7's studies where committed)."""
     root = Path(results)
     for sub in ("fig7", "table2", "table3", "gompertz", "fig7_schedule"):
         if not (root / sub).is_dir():
@@ -412,6 +451,7 @@ def build_claims(results: str | Path, seed: int = 0) -> str:
     claims = [*_fig7(frame_by, seed, _both_arms(step_by)), *_table2(root, seed),
               _table3(root, seed), _gompertz(root, seed)]
     claims += _fig7_schedule(root, seed, len(claims) + 1, frame_by, step_by)
+    claims += _section7(root, seed, len(claims) + 1)
     lines = [f"# Claims, recomputed from `{root}`", "",
              f"Built by `python -m buv.report.claims {root}` from the committed raw results alone "
              "(`buv/report/claims.py` says which test each row uses). A row's family is its "
