@@ -18,13 +18,13 @@ static target, docs/model.md), and ``pid-stiff``, the same gains with the P and 
 loops times ``STIFFNESS`` (1.5; the integral gains unchanged). The tuned PID is tuned for a static
 target; the stiffer one is what a control engineer would try first on a moving one, so a policy's
 gain over ``pid`` alone can be a gain any stiffer PID gets. 1.5 was chosen on the validation
-stream (eval seed 1) from P and D times {0.75, 1, 1.5, 2, 3, 4}: the lowest random-walk tracking
-error of the six (36.1 mm; the tuned gains 36.5) and line success 0.98 (the tuned gains 0.61),
-never on the reported test starts of eval seed 0.
+stream (eval seed 1) from P and D times {0.75, 1, 1.5, 2, 3, 4}, never on the reported test starts
+of eval seed 0 (the figures: docs/performance.md, "The PID itself, stiffer").
 
 Besides the policy-minus-PID table of every study (``buv.experiments.studies``), the report has the
 goal of issue 19 per policy seed (``seed_goal``), against the tuned ``pid`` (the goal's bar; a
-line gives the count against ``pid-stiff``): in each condition the policy's mean cumulative
+line gives the count against ``pid-stiff``): in each condition without the shaping (the goal is
+stated on ``scenarios=all``) the policy's mean cumulative
 reward at least the PID's and its success rate not below the PID's, on the line target success from
 at least 80% of the starts, and on the random walk a mean tracking error (from the first reach on)
 below the PID's.
