@@ -33,6 +33,7 @@ below the PID's.
 from __future__ import annotations
 
 import dataclasses
+import math
 import sys
 
 import torch
@@ -96,7 +97,7 @@ def main(argv: list[str] | None = None) -> int:
     def body() -> str:
         if a.random_starts < 1 or a.resamples < 1:
             raise StudyError("--random-starts and --resamples must be >= 1")
-        if not a.stiffness > 0 or a.stiffness == float("inf"):
+        if not (math.isfinite(a.stiffness) and a.stiffness > 0):
             raise StudyError(f"--stiffness={a.stiffness}: must be a finite number > 0")
         try:
             conditions = grid(a.random_starts, not a.no_gompertz, a.scenarios)

@@ -416,16 +416,15 @@ def _seed_goal(study: dict, df: pd.DataFrame) -> list[str]:
              f"| condition | seed | reward | {base} reward | success | {base} success | "
              f"err mean [mm] | {base} err mean [mm] | meets |", "|" + "---|" * 9]
     rows, summary = _goal_against(df, base)
-    lines += [*rows, "", summary]
-    for other in others:
-        if other in set(df["controller"]):
-            lines.append(_goal_against(df, other)[1].replace("Goal met", f"Against {other}: goal met", 1))
+    lines += [*rows, "", f"Goal met {summary}"]
+    lines += [f"Against {other}: goal met {_goal_against(df, other)[1]}"
+              for other in others if other in set(df["controller"])]
     return lines
 
 
 def _goal_against(df: pd.DataFrame, base: str) -> tuple[list[str], str]:
-    """The per-seed rows of ``_seed_goal`` against the baseline ``base`` and the sentence that
-    counts the seeds meeting the goal on every condition."""
+    """The per-seed rows of ``_seed_goal`` against the baseline ``base`` and the words that
+    count the seeds meeting the goal on every condition ("on every condition by k of n seeds...")."""
     pol, ref = df[df.controller == POLICY], df[df.controller == base]
     rows: list[str] = []
     met: dict[int, list[str]] = {}
@@ -447,7 +446,7 @@ def _goal_against(df: pd.DataFrame, base: str) -> tuple[list[str], str]:
             rows.append(f"| {cond} | {int(seed)} | {pr:.1f} | {rr:.1f} | {ps:.2f} | {rs:.2f} | "
                         f"{_num(pe, '{:.1f}')} | {_num(re, '{:.1f}')} | {'yes' if ok else 'no'} |")
     seeds = sorted(int(s) for s in pol["policy_seed"].unique())
-    summary = ("Goal met on every condition by "
+    summary = ("on every condition by "
                f"{sum(s not in met for s in seeds)} of {len(seeds)} seeds"
                + ("." if not met else "; missed: " + "; ".join(
                    f"seed {s}: {', '.join(c)}" for s, c in sorted(met.items())) + "."))

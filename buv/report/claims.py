@@ -413,25 +413,26 @@ def _section7(root: Path, seed: int, first: int) -> list[Claim]:
     for sub, paper, setting in (
             ("static", "The trained policy tracks moving targets (a line, a random walk, a moving "
              "target while the vehicle is pushed) better than the PID (Sec. VII)",
-             "the paper's static-trained policy (Fig. 7's DDPG + PID arm, 5 seeds); 64 held-out "
-             "random starts per target, 400 steps, shaping off; reward, PID -> policy"),
+             "the paper's static-trained policy (Fig. 7's DDPG + PID arm); held-out random "
+             "starts per target, 400 steps, shaping off; reward, PID -> policy"),
             ("residual", "(ours) The same for the PID plus a learned correction",
-             "`experiment=residual` (5 seeds: trained on a mixture of static and moving targets, "
-             "the PID inside the env, the policy adds at most +-0.3 per fin); the same episodes")):
+             "`experiment=residual` (trained on a mixture of static and moving targets, the PID "
+             "inside the env, the policy adds at most +-0.3 per fin); the same episodes")):
         if not (root / "section7" / sub / "study.json").is_file():
             continue
         study, df = _read(root / "section7" / sub)
         bases = [b for b in study["comparison"]["baselines"] if b in set(df["controller"])]
         setting += "; against the tuned PID" + (
-            " and `pid-stiff` (its P and D gains x1.5, chosen on the validation stream)"
-            if "pid-stiff" in bases else "")
+            f" and `pid-stiff` (its P and D gains x{study['config']['stiffness']:g}, chosen on the "
+            "validation stream)" if "pid-stiff" in bases else "")
         pairs = [(c, b) for b in bases for c in MOVING]
         ends = [_paired(df[df.condition == c], "cumulative_reward", len(pairs), seed, "{:+.1f}",
                         +1, c if len(bases) == 1 else f"{c} vs {b}", baseline=b)
                 for c, b in pairs]
+        pol = df[(df.controller == "policy") & (df.condition == MOVING[0])]
         claim = Claim(str(first + len(claims)), paper, setting,
-                      f"{df.loc[df.controller == 'policy', 'unit'].nunique()} policies x 64 episodes",
-                      ends, interval_family=True)
+                      f"{pol['unit'].nunique()} policies x {pol.groupby('unit').size().iloc[0]} "
+                      "episodes", ends, interval_family=True)
         won = [e.name for e in ends if e.verdict() == "**supported**"]
         claim.note = (f"The policy ahead on: {', '.join(won) or 'none'}; the full per-condition "
                       "table and the per-seed goal: the study's table.md")
