@@ -123,3 +123,35 @@ def test_batch_norm_critic_uses_batch_statistics_in_training_and_running_ones_in
     assert q_train.shape == q_eval.shape == (64, 1)
     assert not torch.allclose(q_train, q_eval)  # running var is unbiased, batch var is not
     assert critic(td[:1].clone())["state_action_value"].shape == (1, 1)  # eval needs no batch
+
+
+@pytest.mark.parametrize("stochastic", [False, True])
+def test_zero_actor_output_starts_at_action_zero_keeps_the_other_layers_and_still_learns(stochastic):
+    obs = torch.randn(32, 6) * 2
+    torch.manual_seed(3)
+    plain = make_actor(stochastic=stochastic)
+    torch.manual_seed(3)
+    zeroed = make_actor(ModelConfig(zero_actor_output=True), stochastic=stochastic)
+    lin = lambda a: [m for m in a.modules() if isinstance(m, nn.Linear)]  # noqa: E731
+    for p, z in zip(lin(plain)[:-1], lin(zeroed)[:-1], strict=True):  # same draws before it
+        torch.testing.assert_close(p.weight, z.weight, rtol=0, atol=0)
+    assert lin(plain)[-1].weight.abs().sum() > 0 and lin(zeroed)[-1].weight.abs().sum() == 0
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        a0 = zeroed(TensorDict(observation=obs, batch_size=[32]))["action"]
+        assert torch.equal(a0, torch.zeros_like(a0))
+        assert plain(TensorDict(observation=obs, batch_size=[32]))["action"].abs().min() > 0
+    # a DDPG-style actor step on a Q that wants +0.5: the zeroed layer gets a gradient and moves
+    opt = torch.optim.SGD(zeroed.parameters(), lr=0.1)
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        for _ in range(2):
+            a = zeroed(TensorDict(observation=obs, batch_size=[32]))["action"]
+            opt.zero_grad()
+            (a - 0.5).square().mean().backward()
+            opt.step()
+        a = zeroed(TensorDict(observation=obs, batch_size=[32]))["action"]
+    assert (a > 0).all()
+
+
+def test_model_config_rejects_a_zero_actor_output_that_is_not_a_bool():
+    with pytest.raises(ValueError, match=r"^model\.zero_actor_output='yes' is not allowed.*true or false"):
+        ModelConfig(zero_actor_output="yes").validate()

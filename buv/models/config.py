@@ -20,6 +20,12 @@ class ModelConfig:
     scale_mapping: str = "biased_softplus_1.0"  # stochastic actor (ours): std = softplus(x + b) + lb
     scale_lb: float = 1e-4  # stochastic actor (ours): lower bound on the pre-tanh std
     batch_norm_momentum: float = 0.01  # batch-normalised critic: running-statistics momentum
+    # Ours, off by default (the paper gives no initialisation): the actor's output layer starts at
+    # zero weights and bias, so the untrained actor outputs 0 on every state (stochastic: loc 0).
+    # With a residual action space (env.residual) that makes the untrained policy the PID itself
+    # rather than the PID plus a random correction. The layers before it keep PyTorch's default
+    # initialisation and draw the same random numbers either way.
+    zero_actor_output: bool = False
 
     def validate(self, prefix: str = "model") -> None:
         for name in ("obs_dim", "action_dim", "critic_embed"):
@@ -31,6 +37,8 @@ class ModelConfig:
                   "a non-empty list of integers >= 1")
         positive(join(prefix, "scale_lb"), self.scale_lb)
         number(join(prefix, "batch_norm_momentum"), self.batch_norm_momentum, 0, 1, lo_open=True)
+        check(join(prefix, "zero_actor_output"), self.zero_actor_output,
+              isinstance(self.zero_actor_output, bool), "true or false")
 
 
 __all__ = ["ModelConfig"]

@@ -18,7 +18,12 @@ from torchrl.envs.utils import ExplorationType
 from torchrl.modules import Actor, ProbabilisticActor, TanhNormal, ValueOperator
 
 from buv.models.config import ModelConfig
-from buv.models.networks import FusionCritic, actor_trunk, deterministic_actor_net
+from buv.models.networks import (
+    FusionCritic,
+    actor_trunk,
+    deterministic_actor_net,
+    zero_output_layer,
+)
 
 
 def unbatched_action_spec(action_spec: TensorSpec, action_dim: int | None = None) -> Bounded:
@@ -52,16 +57,19 @@ def make_actor(cfg: ModelConfig | None = None, action_spec: TensorSpec | None = 
     ``ProbabilisticActor`` on the same trunk whose last layer emits ``loc`` and ``scale``
     (``NormalParamExtractor``) of a ``TanhNormal``; it samples under ``ExplorationType.RANDOM``
     (and outside any exploration context, as TorchRL's collectors expect) and returns
-    ``tanh(loc)`` under ``DETERMINISTIC``.
+    ``tanh(loc)`` under ``DETERMINISTIC``. ``cfg.zero_actor_output`` zeroes the trunk's output
+    layer after its default initialisation.
     """
     cfg = ModelConfig() if cfg is None else cfg
     spec = (Bounded(low=-1.0, high=1.0, shape=(cfg.action_dim,)) if action_spec is None
             else unbatched_action_spec(action_spec, cfg.action_dim))
     spec = spec.to(device)
     if stochastic:
+        trunk = actor_trunk(cfg.obs_dim, cfg.actor_hidden, 2 * cfg.action_dim)
+        if cfg.zero_actor_output:
+            zero_output_layer(trunk)
         net = nn.Sequential(
-            actor_trunk(cfg.obs_dim, cfg.actor_hidden, 2 * cfg.action_dim),
-            NormalParamExtractor(scale_mapping=cfg.scale_mapping, scale_lb=cfg.scale_lb),
+            trunk, NormalParamExtractor(scale_mapping=cfg.scale_mapping, scale_lb=cfg.scale_lb),
         ).to(device)
         params = TensorDictModule(net, in_keys=["observation"], out_keys=["loc", "scale"])
         return ProbabilisticActor(
@@ -69,7 +77,10 @@ def make_actor(cfg: ModelConfig | None = None, action_spec: TensorSpec | None = 
             distribution_class=TanhNormal,
             distribution_kwargs={"low": spec.space.low, "high": spec.space.high},
             default_interaction_type=ExplorationType.RANDOM, return_log_prob=False)
-    net = deterministic_actor_net(cfg.obs_dim, cfg.actor_hidden, cfg.action_dim).to(device)
+    net = deterministic_actor_net(cfg.obs_dim, cfg.actor_hidden, cfg.action_dim)
+    if cfg.zero_actor_output:
+        zero_output_layer(net)
+    net = net.to(device)
     return Actor(net, in_keys=["observation"], out_keys=["action"], spec=spec)
 
 

@@ -5,7 +5,8 @@ Actor (Fig. 4a): ``s [6] -> 200 ReLU6 -> 200 ReLU6 -> 10 ReLU -> 2``, squashed t
 through their own linear layer (hidden layers 0 and 1, 200 units), are summed and activated by
 ReLU6, then ``200 ReLU6 -> 10 ReLU -> 1`` linear. The 10-unit bottleneck and ReLU6 are the paper's
 choice; we keep them exactly so that the architecture is not one of the differences between our
-results and theirs. Initialisation is PyTorch's default (the paper does not give one).
+results and theirs. Initialisation is PyTorch's default (the paper does not give one); an option,
+``zero_output_layer``, zeroes the actor's output layer (ours).
 
 Ours, an option: the critic with ``BatchNorm1d`` on each hidden layer's pre-activation (the fused
 embedding and each hidden layer of the head), for algorithms that replace target networks by batch
@@ -92,4 +93,14 @@ def deterministic_actor_net(obs_dim: int, hidden: Sequence[int], action_dim: int
     return net
 
 
-__all__ = ["FusionCritic", "actor_trunk", "deterministic_actor_net", "mlp", "trunk_activations"]
+def zero_output_layer(net: nn.Module) -> None:
+    """Zeroes the weights and bias of ``net``'s last ``Linear`` in place, so that its output
+    before any squashing is 0 for every input."""
+    last = [m for m in net.modules() if isinstance(m, nn.Linear)][-1]
+    with torch.no_grad():
+        last.weight.zero_()
+        last.bias.zero_()
+
+
+__all__ = ["FusionCritic", "actor_trunk", "deterministic_actor_net", "mlp", "trunk_activations",
+           "zero_output_layer"]
