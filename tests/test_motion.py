@@ -6,6 +6,7 @@ the training config, the gymnasium env, ``buv-export`` and ``examples/deploy.py`
 from __future__ import annotations
 
 import importlib.util
+import json
 import math
 import sys
 from pathlib import Path
@@ -326,6 +327,8 @@ def test_section7_pids_are_the_tuned_gains_and_those_with_p_and_d_stiffer():
     assert BASELINES == ("pid", "pid-stiff")
     assert tuned == PIDConfig().to_dict() and STIFFNESS == 1.5
     assert stiff == pytest.approx({**tuned, "p_r": 7.56, "d_r": 14.4, "p_x": 32.4, "d_x": 66.6})
+    _, yaw = (u.controller.info["gains"] for u in pids(1.25, yaw_stiffness=2.0))
+    assert yaw == pytest.approx({**tuned, "p_r": 10.08, "d_r": 19.2, "p_x": 27.0, "d_x": 55.5})
 
 
 def test_section7_study_runs_through_its_command_and_the_report_recomputes_it(robust_run, tmp_path):
@@ -342,3 +345,40 @@ def test_section7_study_runs_through_its_command_and_the_report_recomputes_it(ro
     assert report_study(out) == table
     assert main(["--checkpoints", str(robust_run), "--out", str(out), "--scenarios", "circle"]) == 2
     assert main(["--checkpoints", str(robust_run), "--out", str(out), "--stiffness", "0"]) == 2
+    assert main(["--checkpoints", str(robust_run), "--out", str(out), "--yaw-stiffness", "nan"]) == 2
+
+
+def test_meets_goal_is_issue_19s_bar_per_condition():
+    from buv.experiments.studies import meets_goal
+
+    ref = (100.0, 0.5, 36.0)
+    assert meets_goal("static", (100.0, 0.5, 99.0), ref)  # ties meet; the error counts on the walk only
+    assert not meets_goal("static", (99.9, 1.0, 1.0), ref) and not meets_goal("push", (120.0, 0.4, 1.0), ref)
+    assert not meets_goal("line", (120.0, 0.79, 1.0), ref) and meets_goal("line", (120.0, 0.8, 1.0), ref)
+    assert not meets_goal("random_walk", (120.0, 0.5, 36.0), ref)  # the error must be below
+    assert not meets_goal("random_walk", (120.0, 0.5, float("nan")), ref)  # never reached
+    assert meets_goal("random_walk", (120.0, 0.5, 35.9), ref)
+
+
+def test_pid_family_runs_every_gain_pair_against_the_tuned_pid_and_chooses_by_the_goal(tmp_path):
+    from buv.experiments.pid_family import main
+    from buv.experiments.studies import TABLE_FILE, report_study
+
+    out = tmp_path / "pf"
+    assert main(["--factors", "2", "1", "--random-starts", "1", "--scenarios", "static", "push",
+                 "--out", str(out)]) == 0
+    study = json.loads((out / "study.json").read_text())
+    gains = {c["unit"]: c["gains"] for c in study["controllers"]}
+    assert list(gains) == ["pid", "x1-r2", "x2-r1", "x2-r2"] and study["seed"] == 1
+    assert gains["x2-r1"] == pytest.approx({**gains["pid"], "p_x": 43.2, "d_x": 88.8})
+    assert gains["x1-r2"] == pytest.approx({**gains["pid"], "p_r": 10.08, "d_r": 19.2})
+    table = (out / TABLE_FILE).read_text()
+    assert report_study(out) == table
+    rows = [r.split(" | ") for r in table.split("## Each gain set against pid")[1].splitlines()
+            if r.startswith("| x") or r.startswith("| pid")]
+    assert len(rows) == 4
+    ok = [r[0][2:] for r in rows if r[-1] == "yes |"]
+    assert all(float(r[1]) >= 0 and float(r[2]) >= 0 for r in rows if r[0][2:] in ok)
+    assert (f"Chosen: **{ok[0]}**" if ok else "Chosen: none") in table
+    for bad in (["--factors", "2"], ["--factors", "1", "0"], ["--factors", "1", "nan"]):
+        assert main([*bad, "--out", str(tmp_path / "x")]) == 2

@@ -56,7 +56,7 @@ __all__ = ["BASELINES", "GOMPERTZ_SCENARIOS", "STIFFNESS", "grid", "main", "pids
 GOMPERTZ_SCENARIOS = ("static", "line", "random_walk", "push_line")  # buv/conf/eval/section7.yaml's
 BASELINES = ("pid", "pid-stiff")  # the first is the goal's bar
 STIFFNESS = 1.5  # pid-stiff's P and D gains over the tuned ones (module docstring)
-STIFF_GAINS = ("p_r", "d_r", "p_x", "d_x")
+STIFF_GAINS = {"x": ("p_x", "d_x"), "r": ("p_r", "d_r")}  # the surge loop's, the yaw loop's
 
 
 def grid(random_starts: int = 64, gompertz: bool = True,
@@ -73,10 +73,15 @@ def grid(random_starts: int = 64, gompertz: bool = True,
     return out
 
 
-def pids(stiffness: float = STIFFNESS, base_env=None) -> list[Unit]:
-    """The two PID baselines (``BASELINES``), each its own group, in the env config ``base_env``."""
+def pids(stiffness: float = STIFFNESS, base_env=None, yaw_stiffness: float | None = None
+         ) -> list[Unit]:
+    """The two PID baselines (``BASELINES``), each its own group, in the env config ``base_env``:
+    ``pid-stiff`` has the surge loop's P and D times ``stiffness`` and the yaw loop's times
+    ``yaw_stiffness`` (None: ``stiffness`` too)."""
     tuned = PIDConfig()
-    stiff = dataclasses.replace(tuned, **{k: stiffness * getattr(tuned, k) for k in STIFF_GAINS})
+    factor = {"x": stiffness, "r": stiffness if yaw_stiffness is None else yaw_stiffness}
+    stiff = dataclasses.replace(tuned, **{k: factor[loop] * getattr(tuned, k)
+                                          for loop, keys in STIFF_GAINS.items() for k in keys})
     return [Unit(pid_controller(c, label, base_env), label)
             for c, label in zip((tuned, stiff), BASELINES, strict=True)]
 
@@ -91,21 +96,26 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--scenarios", nargs="+", default=["all"],
                    help=f"scenarios (all: {', '.join(SCENARIOS)})")
     p.add_argument("--stiffness", type=float, default=STIFFNESS,
-                   help=f"pid-stiff's P and D gains over the tuned PID's, > 0 ({STIFFNESS})")
+                   help=f"pid-stiff's P and D gains over the tuned PID's, > 0 ({STIFFNESS}); "
+                        "with --yaw-stiffness, the surge loop's only")
+    p.add_argument("--yaw-stiffness", type=float, default=None,
+                   help="pid-stiff's yaw-loop P and D gains over the tuned PID's, > 0 (default: "
+                        "--stiffness)")
     a = p.parse_args(argv)
 
     def body() -> str:
         if a.random_starts < 1 or a.resamples < 1:
             raise StudyError("--random-starts and --resamples must be >= 1")
-        if not (math.isfinite(a.stiffness) and a.stiffness > 0):
-            raise StudyError(f"--stiffness={a.stiffness}: must be a finite number > 0")
+        for flag, v in (("--stiffness", a.stiffness), ("--yaw-stiffness", a.yaw_stiffness)):
+            if v is not None and not (math.isfinite(v) and v > 0):
+                raise StudyError(f"{flag}={v}: must be a finite number > 0")
         try:
             conditions = grid(a.random_starts, not a.no_gompertz, a.scenarios)
         except ScenarioError as err:
             raise StudyError(str(err)) from err
         units = load_policies(a.checkpoints, a.checkpoint_name)
         return run_study(
-            "section7", conditions, [*units, *pids(a.stiffness, units[0].controller.base_env)],
+            "section7", conditions, [*units, *pids(a.stiffness, units[0].controller.base_env, a.yaw_stiffness)],
             a.out, a.seed,
             {"kind": "policy_vs_baselines", "baselines": list(BASELINES), "keys": ["condition"],
              "resamples": a.resamples, "bootstrap_seed": a.seed, "seed_goal": True},

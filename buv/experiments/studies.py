@@ -29,6 +29,8 @@ episodes, the same episode indices for both sides so pairs stay paired; percenti
                        the pairs reached by both)
   treatment            (Gompertz) per condition and controller group, factor on minus off, unit by
                        unit and episode by episode
+  gain_family          (``buv.experiments.pid_family``) every PID gain set against the first
+                       baseline: issue 19's goal on every condition, the set chosen by it
 """
 
 from __future__ import annotations
@@ -422,6 +424,64 @@ def _seed_goal(study: dict, df: pd.DataFrame) -> list[str]:
     return lines
 
 
+def meets_goal(scenario: str, mine: tuple[float, float, float], ref: tuple[float, float, float]
+               ) -> bool:
+    """Issue 19's goal on one condition of ``scenario``: ``mine`` and ``ref`` are (mean cumulative
+    reward, success rate, mean tracking error over the reached episodes [mm]); reward and success
+    at least the reference's, on ``line`` success >= ``LINE_SUCCESS_GOAL``, on ``random_walk`` an
+    error below the reference's."""
+    (pr, ps, pe), (rr, rs, re) = mine, ref
+    ok = pr >= rr and ps >= rs
+    if scenario == "line":
+        ok = ok and ps >= LINE_SUCCESS_GOAL
+    if scenario == "random_walk":
+        ok = ok and math.isfinite(pe) and pe < re
+    return ok
+
+
+def _means(g: pd.DataFrame) -> tuple[float, float, float]:
+    """(mean cumulative reward, success rate, mean tracking error over the reached episodes)."""
+    return (g["cumulative_reward"].mean(), g["success"].mean(),
+            g.loc[g.reached, "err_mean_mm"].mean())
+
+
+def _gain_family(study: dict, df: pd.DataFrame) -> list[str]:
+    """(``buv.experiments.pid_family``) every gain set against the baseline on the same
+    episodes: the reward difference per condition, the line's success, the random walk's error,
+    whether it meets issue 19's goal (``meets_goal``) on every condition, and the chosen set: of
+    those that meet it, the one whose worst reward difference over the conditions is largest."""
+    base = study["comparison"]["baselines"][0]
+    conds = list(dict.fromkeys(df["condition"]))
+    scen = {c: str(df.loc[df.condition == c, "scenario"].iloc[0]) for c in conds}
+    ref = {c: _means(df[(df.condition == c) & (df.controller == base)]) for c in conds}
+    rows = []
+    for ctl in dict.fromkeys(df["controller"]):
+        m = {c: _means(df[(df.condition == c) & (df.controller == ctl)]) for c in conds}
+        d = [m[c][0] - ref[c][0] for c in conds]
+        ok = all(meets_goal(scen[c], m[c], ref[c]) for c in conds)
+        extra = [f"{m[c][1]:.2f}" for c in conds if scen[c] == "line"]
+        extra += [_num(m[c][2], "{:.1f}") for c in conds if scen[c] == "random_walk"]
+        rows.append((ok, min(d), ctl, d, extra))
+    rows.sort(key=lambda r: (not r[0], -r[1]))
+    head = [f"d {c}" for c in conds]
+    head += [f"{c} success" for c in conds if scen[c] == "line"]
+    head += [f"{c} err mean [mm]" for c in conds if scen[c] == "random_walk"]
+    lines = [f"## Each gain set against {base}", "",
+             f"Mean cumulative reward minus {base}'s on the same episodes, per condition; 'meets': "
+             f"issue 19's goal against {base} on every condition (reward and success at least "
+             f"its own, on the line success >= {LINE_SUCCESS_GOAL:.0%}, on the random walk a lower "
+             "mean tracking error). Sorted: the sets that meet it first, then by the worst "
+             "reward difference.", "",
+             f"| gains | {' | '.join(head)} | worst d | meets |", "|" + "---|" * (len(head) + 3)]
+    lines += [f"| {ctl} | {' | '.join(f'{x:+.1f}' for x in d)} | {' | '.join(extra)} | "
+              f"{worst:+.1f} | {'yes' if ok else 'no'} |" for ok, worst, ctl, d, extra in rows]
+    chosen = [r for r in rows if r[0] and r[2] != base]
+    lines += ["", f"Chosen: **{chosen[0][2]}** (meets the goal against {base}; worst reward "
+              f"difference {chosen[0][1]:+.1f})." if chosen else
+              f"Chosen: none (no gain set meets the goal against {base})."]
+    return lines
+
+
 def _goal_against(df: pd.DataFrame, base: str) -> tuple[list[str], str]:
     """The per-seed rows of ``_seed_goal`` against the baseline ``base`` and the words that
     count the seeds meeting the goal on every condition ("on every condition by k of n seeds...")."""
@@ -436,11 +496,7 @@ def _goal_against(df: pd.DataFrame, base: str) -> tuple[list[str], str]:
         for seed, h in g.groupby("policy_seed", sort=True):
             pr, ps = h["cumulative_reward"].mean(), h["success"].mean()
             pe = h.loc[h.reached, "err_mean_mm"].mean()
-            ok = pr >= rr and ps >= rs
-            if scenario == "line":
-                ok = ok and ps >= LINE_SUCCESS_GOAL
-            if scenario == "random_walk":
-                ok = ok and math.isfinite(pe) and pe < re
+            ok = meets_goal(scenario, (pr, ps, pe), (rr, rs, re))
             if not ok:
                 met.setdefault(int(seed), []).append(cond)
             rows.append(f"| {cond} | {int(seed)} | {pr:.1f} | {rr:.1f} | {ps:.2f} | {rs:.2f} | "
@@ -513,7 +569,8 @@ def _treatment(study: dict, df: pd.DataFrame) -> list[str]:
                     "with the shaping.", "", *verdicts]
 
 
-COMPARISONS = {"policy_vs_baselines": _policy_vs_baselines, "treatment": _treatment}
+COMPARISONS = {"policy_vs_baselines": _policy_vs_baselines, "treatment": _treatment,
+               "gain_family": _gain_family}
 
 
 def report_study(out: str | Path) -> str:
