@@ -19,7 +19,8 @@ loops times ``STIFFNESS`` (1.5; the integral gains unchanged). The tuned PID is 
 target; the stiffer one is what a control engineer would try first on a moving one, so a policy's
 gain over ``pid`` alone can be a gain any stiffer PID gets. 1.5 was chosen on the validation
 stream (eval seed 1) from P and D times {0.75, 1, 1.5, 2, 3, 4}, never on the reported test starts
-of eval seed 0 (the figures: docs/performance.md, "The PID itself, stiffer").
+of eval seed 0 (the figures: docs/performance.md, "The PID itself, stiffer"). ``--yaw-stiffness``
+gives the yaw loop its own factor (``buv.experiments.pid_family`` searches such pairs).
 
 Besides the policy-minus-PID table of every study (``buv.experiments.studies``), the report has the
 goal of issue 19 per policy seed (``seed_goal``), against the tuned ``pid`` (the goal's bar; a
