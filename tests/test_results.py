@@ -262,6 +262,27 @@ def test_committed_claims_are_recomputed_from_the_raw_results(monkeypatch):
     assert "\n".join(rows) in (ROOT / "docs" / "results.md").read_text()
 
 
+def test_the_budget_row_names_exactly_the_verdicts_that_changed_from_its_180k_row():
+    """The 1.2M-frame rerun's row (``fig7_1200k/``) restates its 180k row's verdicts and lists an
+    endpoint as changed exactly when its own verdict differs."""
+    rows = {r.split(" | ")[0].lstrip("| "): r.split(" | ") for r in
+            (RESULTS / "claims.md").read_text().splitlines() if r.startswith("| ") and "---" not in r}
+    budget = next(r for r in rows.values() if "at the paper's budget" in r[1])
+    key = budget[2].split("as row ")[1].split(" ")[0]
+    short = rows[key]
+
+    def verdicts(text: str) -> dict[str, str]:  # "faster: x; reward: y; steps: z. ..." -> dict
+        return dict(part.split(": ", 1) for part in text.split(". ")[0].split("; "))
+
+    mine, was = verdicts(budget[7]), verdicts(short[7])
+    assert set(mine) == set(was) == {"faster", "reward", "steps"}
+    note = budget[7].split(f"At 180k frames (row {key}): ", 1)[1]
+    assert verdicts(note.split("; changed with")[0].split("; no verdict")[0]) == was
+    changed = [k for k in mine if mine[k] != was[k]]
+    assert (f"changed with the budget: {', '.join(changed)}" if changed
+            else "no verdict changed with the budget") in note
+
+
 def test_a_claim_verdict_is_its_adjusted_test_in_the_papers_direction(tmp_path, capsys):
     from buv.report.claims import Claim, Endpoint, main
 

@@ -260,6 +260,38 @@ def _fig7_schedule(root: Path, seed: int, first: int, frame_by: dict, step_by: d
     return claims
 
 
+def _fig7_budget(root: Path, seed: int, first: int, frame_by: dict) -> list[Claim]:
+    """Fig. 7's rows rerun at the paper's budget (``fig7_1200k/``: the same preset, 1.2M frames),
+    one per algorithm with both arms, each beside its 180k-frame row's verdicts (``frame_by``)."""
+    if not (root / "fig7_1200k").is_dir():
+        return []
+    by = _by_arm(find_runs(root / "fig7_1200k"))
+    rows, claims = _both_arms(frame_by), []
+    for algo in _both_arms(by):
+        pid, none = by[(algo, True)], by[(algo, False)]
+        frames = {int(r.frames_done) for r in pid + none}
+        claim = Claim(
+            str(first + len(claims)), f"The same for {algo.upper()} at the paper's budget (Fig. 7)",
+            f"as row {rows.index(algo) + 1} (the same preset and schedule), "
+            f"{'/'.join(f'{f:,}' for f in sorted(frames))} frames (paper 1.2M steps)",
+            f"{len(pid)} + {len(none)} seeds", [
+                _faster(pid, none, seed),
+                _diff("reward", pid, none, "cumulative_reward", +1, "{:+.1f}", seed),
+                _diff("steps", pid, none, "control_steps", -1, "{:+.1f}", seed)]).adjust()
+        if algo in rows:
+            short = next(c for c in _fig7(frame_by, seed, []) if c.key == str(rows.index(algo) + 1))
+            was = {e.name: e.verdict() for e in short.endpoints}
+            changed = [e.name for e in claim.endpoints if e.verdict() != was[e.name]]
+            claim.note = (f"At 180k frames (row {short.key}): "
+                          + "; ".join(f"{k}: {v}" for k, v in was.items())
+                          + (f"; changed with the budget: {', '.join(changed)}" if changed
+                             else "; no verdict changed with the budget"))
+        if failed := _failures(pid, none):
+            claim.note = f"{claim.note}. {failed}" if claim.note else failed
+        claims.append(claim)
+    return claims
+
+
 def _beats_pid(by: dict, algos: list[str], seed: int) -> Claim:
     ends = []
     for algo in algos:
@@ -416,15 +448,20 @@ def _section7(root: Path, seed: int, first: int) -> list[Claim]:
              "the paper's static-trained policy (Fig. 7's DDPG + PID arm); held-out random "
              "starts per target, 400 steps, shaping off; reward, PID -> policy"),
             ("residual", "(ours) The same for the PID plus a learned correction",
-             "`experiment=residual` (trained on a mixture of static and moving targets, the PID "
-             "inside the env, the policy adds at most +-0.3 per fin); the same episodes")):
+             "`experiment=residual` (trained on a mixture of static and moving targets; inside "
+             "the env a PID retuned for them, `pid_family`'s choice on the validation stream, to "
+             "which the policy adds at most +-0.3 per fin); the same episodes")):
         if not (root / "section7" / sub / "study.json").is_file():
             continue
         study, df = _read(root / "section7" / sub)
         bases = [b for b in study["comparison"]["baselines"] if b in set(df["controller"])]
+        kx, kr = study["config"].get("stiffness"), study["config"].get("yaw_stiffness")
+        gains = (f"its P and D gains x{kx:g}" if kr is None or kr == kx else
+                 f"its surge loop's P and D x{kx:g} and its yaw loop's x{kr:g}") if kx else ""
         setting += "; against the tuned PID" + (
-            f" and `pid-stiff` (its P and D gains x{study['config']['stiffness']:g}, chosen on the "
-            "validation stream)" if "pid-stiff" in bases else "")
+            f" and `pid-stiff` ({gains}, chosen on the validation stream"
+            + ("; the PID inside the policy's env" if sub == "residual" and kr is not None else "")
+            + ")" if "pid-stiff" in bases else "")
         pairs = [(c, b) for b in bases for c in MOVING]
         ends = [_paired(df[df.condition == c], "cumulative_reward", len(pairs), seed, "{:+.1f}",
                         +1, c if len(bases) == 1 else f"{c} vs {b}", baseline=b)
@@ -443,7 +480,7 @@ def _section7(root: Path, seed: int, first: int) -> list[Claim]:
 # --- the table -------------------------------------------------------------------------------------
 def build_claims(results: str | Path, seed: int = 0) -> str:
     """The claims table (markdown) from ``results`` (``docs/results``: fig7, table2, table3,
-    gompertz, fig7_schedule; section7's studies where committed)."""
+    gompertz, fig7_schedule; section7's studies and fig7_1200k where committed)."""
     root = Path(results)
     for sub in ("fig7", "table2", "table3", "gompertz", "fig7_schedule"):
         if not (root / sub).is_dir():
@@ -453,6 +490,7 @@ def build_claims(results: str | Path, seed: int = 0) -> str:
               _table3(root, seed), _gompertz(root, seed)]
     claims += _fig7_schedule(root, seed, len(claims) + 1, frame_by, step_by)
     claims += _section7(root, seed, len(claims) + 1)
+    claims += _fig7_budget(root, seed, len(claims) + 1, frame_by)
     lines = [f"# Claims, recomputed from `{root}`", "",
              f"Built by `python -m buv.report.claims {root}` from the committed raw results alone "
              "(`buv/report/claims.py` says which test each row uses). A row's family is its "

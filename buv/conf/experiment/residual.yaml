@@ -1,8 +1,13 @@
 # @package _global_
-# experiment=robust with a residual action space (ours; issue 19's levers L4, L7 and L9,
+# experiment=robust with a residual action space (ours; issue 19's levers L4, L7, L9 and L18,
 # docs/performance.md, "A policy for every scenario"): the PID of eq. 17 acts on every step inside
-# the env and the agent learns a correction of at most +-0.3 to its fin commands, so the policy
-# starts as the PID and learns what the PID lacks on a moving target or under a push. The
+# the env and the agent learns a correction of at most +-0.3 to its fin commands; the actor's
+# output layer starts at zero, so the untrained policy is the PID exactly and learns what the PID
+# lacks on a moving target or under a push. The PID inside is not the tuned default (tuned on the
+# static target) but the per-loop retune that buv.experiments.pid_family chose on the validation
+# stream for Section VII's conditions (docs/results/pid_family): surge P and D x1.25, yaw P and D
+# x2 (PIDConfig's 21.6, 44.4, 5.04, 9.6). Most of what the preset gains over the tuned PID is that
+# PID's (docs/results.md, Section VII). The
 # correction goes onto the PID's sums before their clip: where the PID saturates (far from the
 # target) it drives flat out, as the PID does. The correction costs its squared size in the
 # training reward, so where it buys nothing it shrinks toward the PID's command (evaluations
@@ -22,3 +27,10 @@ env:
     scale: 0.3              # the correction's range; 1.0 (free to override the PID) trained worse
     before_clip: true       # after the clip, the correction held a saturated PID back: reached later
     penalty: 1.0            # 4.0 pulled it too far back (static and perturbed plants below the PID)
+    pid:                    # x1.25-r2 of docs/results/pid_family; integral gains the default's
+      p_x: 27.0
+      d_x: 55.5
+      p_r: 10.08
+      d_r: 19.2
+model:
+  zero_actor_output: true   # the untrained correction is 0: best.pt's first candidates are the PID
