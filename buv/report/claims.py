@@ -260,9 +260,11 @@ def _fig7_schedule(root: Path, seed: int, first: int, frame_by: dict, step_by: d
     return claims
 
 
-def _fig7_budget(root: Path, seed: int, first: int, frame_by: dict) -> list[Claim]:
+def _fig7_budget(root: Path, seed: int, first: int, frame_by: dict, rows_180k: Sequence[Claim]
+                 ) -> list[Claim]:
     """Fig. 7's rows rerun at the paper's budget (``fig7_1200k/``: the same preset, 1.2M frames),
-    one per algorithm with both arms, each beside its 180k-frame row's verdicts (``frame_by``)."""
+    one per algorithm with both arms, each beside the verdicts of its 180k-frame row
+    (``rows_180k``: ``_fig7``'s claims from ``frame_by``)."""
     if not (root / "fig7_1200k").is_dir():
         return []
     by = _by_arm(find_runs(root / "fig7_1200k"))
@@ -279,7 +281,7 @@ def _fig7_budget(root: Path, seed: int, first: int, frame_by: dict) -> list[Clai
                 _diff("reward", pid, none, "cumulative_reward", +1, "{:+.1f}", seed),
                 _diff("steps", pid, none, "control_steps", -1, "{:+.1f}", seed)]).adjust()
         if algo in rows:
-            short = next(c for c in _fig7(frame_by, seed, []) if c.key == str(rows.index(algo) + 1))
+            short = rows_180k[rows.index(algo)]
             was = {e.name: e.verdict() for e in short.endpoints}
             changed = [e.name for e in claim.endpoints if e.verdict() != was[e.name]]
             claim.note = (f"At 180k frames (row {short.key}): "
@@ -490,7 +492,7 @@ def build_claims(results: str | Path, seed: int = 0) -> str:
               _table3(root, seed), _gompertz(root, seed)]
     claims += _fig7_schedule(root, seed, len(claims) + 1, frame_by, step_by)
     claims += _section7(root, seed, len(claims) + 1)
-    claims += _fig7_budget(root, seed, len(claims) + 1, frame_by)
+    claims += _fig7_budget(root, seed, len(claims) + 1, frame_by, claims[:len(_both_arms(frame_by))])
     lines = [f"# Claims, recomputed from `{root}`", "",
              f"Built by `python -m buv.report.claims {root}` from the committed raw results alone "
              "(`buv/report/claims.py` says which test each row uses). A row's family is its "
