@@ -274,8 +274,9 @@ def _fig7_budget(root: Path, seed: int, first: int, frame_by: dict, rows_180k: S
         frames = {int(r.frames_done) for r in pid + none}
         claim = Claim(
             str(first + len(claims)), f"The same for {algo.upper()} at the paper's budget (Fig. 7)",
-            f"as row {rows.index(algo) + 1} (the same preset and schedule), "
-            f"{'/'.join(f'{f:,}' for f in sorted(frames))} frames (paper 1.2M steps)",
+            (f"as row {rows.index(algo) + 1} (the same preset and schedule), " if algo in rows
+             else "Fig. 7's preset, ")
+            + f"{'/'.join(f'{f:,}' for f in sorted(frames))} frames (paper 1.2M steps)",
             f"{len(pid)} + {len(none)} seeds", [
                 _faster(pid, none, seed),
                 _diff("reward", pid, none, "cumulative_reward", +1, "{:+.1f}", seed),
