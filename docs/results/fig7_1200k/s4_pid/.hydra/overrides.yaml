@@ -1,0 +1,5 @@
+- experiment=fig7
+- +fig7_algo=ddpg
+- supervision=pid
+- seed=4
+- total_frames=1200000
