@@ -6,8 +6,10 @@ bad input."""
 from __future__ import annotations
 
 import csv
+import gzip
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -21,6 +23,7 @@ from buv.evaluation import REVERSAL_DEADBAND, command_smoothness
 from buv.experiments import gompertz, table3
 from buv.experiments.studies import (
     EPISODES_FILE,
+    EPISODES_GZ,
     STUDY_FILE,
     TABLE_FILE,
     Condition,
@@ -202,6 +205,22 @@ def test_tiny_gompertz_treatment(sweep, tmp_path):
     assert len(rows) == 2 * 2 * 4 and max(on) == 0.0  # the shaping caps |f| at 0.6
     assert "TV / step" in table and table == report_study(tmp_path)
     assert [c.gompertz for c in gompertz.grid(2, 0)] == [False, True, False, True]
+    # compress=True: the same episodes gzipped (same bytes from the same rows), the same table
+    for d in ("gz", "gz2"):
+        run_study("gompertz", conds, units, tmp_path / d, 0, json.loads(
+            (tmp_path / STUDY_FILE).read_text())["comparison"], compress=True)
+    gz = tmp_path / "gz" / EPISODES_GZ
+    assert not (tmp_path / "gz" / EPISODES_FILE).exists()
+    assert gzip.decompress(gz.read_bytes()) == (tmp_path / EPISODES_FILE).read_bytes()
+    assert gz.read_bytes() == (tmp_path / "gz2" / EPISODES_GZ).read_bytes()
+    def same(t):  # but for the wall time and the file's name
+        return re.sub(r"rollouts [0-9.]+ s\. Built from \S+ ", "", t)
+
+    assert same(report_study(tmp_path / "gz")) == same(table)
+    assert f"Built from {EPISODES_GZ} " in report_study(tmp_path / "gz")
+    (tmp_path / "gz" / EPISODES_FILE).write_bytes(gzip.decompress(gz.read_bytes()))
+    with pytest.raises(StudyError, match="both episodes.csv and episodes.csv.gz"):
+        report_study(tmp_path / "gz")
 
 
 def _fake_study(out, success_policy, success_pid):

@@ -4,7 +4,10 @@ over its repeats, the CSV writer and JSON-safe values (``metrics.json``, ``study
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import gzip
+import io
 import math
 from pathlib import Path
 
@@ -29,10 +32,16 @@ def json_safe(v):
 
 
 def write_csv(path: Path, rows: list[dict]) -> None:
+    """``rows`` as a CSV file; gzipped where ``path`` ends in ``.gz`` (no time stamp in the gzip
+    header, so the same rows give the same bytes)."""
     cols: list[str] = []
     for r in rows:
         cols.extend(k for k in r if k not in cols)
-    with path.open("w", newline="") as f:
+    with contextlib.ExitStack() as stack:
+        raw = stack.enter_context(path.open("wb"))
+        if path.suffix == ".gz":
+            raw = stack.enter_context(gzip.GzipFile(filename="", mode="wb", fileobj=raw, mtime=0))
+        f = stack.enter_context(io.TextIOWrapper(raw, encoding="utf-8", newline=""))
         w = csv.DictWriter(f, cols, restval="")
         w.writeheader()
         w.writerows(rows)

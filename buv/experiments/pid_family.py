@@ -3,7 +3,7 @@ loop, every set against the tuned PID on Section VII's conditions -- a PID tuned
 targets, found on the validation stream.
 
     python -m buv.experiments.pid_family --factors 1 1.25 1.5 2 --out runs/pid_family
-    python -m buv.report runs/pid_family          # table.md again, from episodes.csv alone
+    python -m buv.report runs/pid_family          # table.md again, from episodes.csv.gz alone
 
 The tuned PID (``PIDConfig()``) is the grid-search winner on the static target from the paper's
 four starts (``buv.experiments.tune_pid``, docs/model.md). Here every pair (kx, kr) of
@@ -64,7 +64,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--factors", type=float, nargs="+", required=True,
                    help="the P and D factors of each loop, finite and > 0; 1 (the tuned PID) "
                         "must be one of them")
-    p.add_argument("--out", required=True, help="output dir (episodes.csv, study.json, table.md)")
+    p.add_argument("--out", required=True,
+                   help="output dir (episodes.csv.gz: one row per set and episode, gzipped; "
+                        "study.json, table.md)")
     p.add_argument("--seed", type=int, default=1, help="eval seed (1: the validation stream)")
     p.add_argument("--random-starts", type=int, default=64, help="random starts per condition (64)")
     p.add_argument("--scenarios", nargs="+", default=["all"], help="scenarios (all)")
@@ -84,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
         factors = sorted(set(a.factors))
         return run_study("pid_family", conditions, family(factors), a.out, a.seed,
                          {"kind": "gain_family", "baselines": [BASELINE], "keys": ["condition"]},
-                         config={**vars(a), "factors": factors})
+                         config={**vars(a), "factors": factors}, compress=True)
 
     return study_main("pid_family", body)
 

@@ -67,6 +67,7 @@ __all__ = ["Condition", "StudyError", "Unit", "load_policies", "paired_bootstrap
 log = logging.getLogger("buv.experiments.studies")
 
 STUDY_FILE, EPISODES_FILE, TABLE_FILE = "study.json", "episodes.csv", "table.md"
+EPISODES_GZ = EPISODES_FILE + ".gz"  # a study of many controllers (run_study(compress=True))
 POLICY = "policy"  # the group of the trained policies
 START_SETS = ("fixed", "random")
 
@@ -183,10 +184,11 @@ def _git_commit() -> str | None:
 @torch.no_grad()
 def run_study(kind: str, conditions: Sequence[Condition], units: Sequence[Unit], out: str | Path,
               seed: int, comparison: Mapping[str, Any], config: Mapping[str, Any] | None = None,
-              hold_min: float = evaluation.HOLD_MIN) -> str:
+              hold_min: float = evaluation.HOLD_MIN, compress: bool = False) -> str:
     """Roll every (condition, unit) out, write episodes.csv, study.json and table.md into ``out``
     (module docstring); returns the table (markdown). ``comparison``: ``{"kind": ..., ...}`` as
-    ``report_study`` reads it; ``config``: the entry point's options, recorded."""
+    ``report_study`` reads it; ``config``: the entry point's options, recorded. ``compress``
+    writes the episodes gzipped (``episodes.csv.gz``), for a study too large to commit as text."""
     for c in conditions:
         if c.starts not in START_SETS:
             raise StudyError(f"condition {c.name}: starts={c.starts!r}; one of {START_SETS}")
@@ -208,7 +210,9 @@ def run_study(kind: str, conditions: Sequence[Condition], units: Sequence[Unit],
                 policy_seed="" if u.policy_seed is None else u.policy_seed))
         log.info("%s: %d controllers x %d episodes (%.0f s)", cond.name, len(units), n,
                  time.perf_counter() - t0)
-    write_csv(out / EPISODES_FILE, rows)
+    for stale in (EPISODES_FILE, EPISODES_GZ):  # one episodes file per study dir
+        (out / stale).unlink(missing_ok=True)
+    write_csv(out / (EPISODES_GZ if compress else EPISODES_FILE), rows)
     study = {
         "kind": kind,
         "seed": seed,
@@ -286,13 +290,23 @@ def _ci(est, lo, hi, fmt: str = "{:+.2f}") -> str:
     return f"{_num(est, fmt)} [{_num(lo, fmt)}, {_num(hi, fmt)}]"
 
 
+def episodes_file(out: Path) -> Path:
+    """The study dir's episodes file: ``episodes.csv`` or, gzipped, ``episodes.csv.gz``."""
+    f = out / STUDY_FILE
+    found = [p for p in (out / EPISODES_FILE, out / EPISODES_GZ) if p.is_file()]
+    if not f.is_file() or not found:
+        missing = STUDY_FILE if not f.is_file() else EPISODES_FILE
+        raise StudyError(f"{out}: no {missing}: not a study dir (python -m buv.experiments.table3 "
+                         "or .gompertz writes one)")
+    if len(found) > 1:
+        raise StudyError(f"{out}: both {EPISODES_FILE} and {EPISODES_GZ}: a study has one "
+                         "episodes file; remove the stale one")
+    return found[0]
+
+
 def _read(out: Path) -> tuple[dict, pd.DataFrame]:
-    f, e = out / STUDY_FILE, out / EPISODES_FILE
-    for p in (f, e):
-        if not p.is_file():
-            raise StudyError(f"{out}: no {p.name}: not a study dir (python -m buv.experiments.table3 "
-                             "or .gompertz writes one)")
-    study = json.loads(f.read_text())
+    e = episodes_file(out)
+    study = json.loads((out / STUDY_FILE).read_text())
     df = pd.read_csv(e)
     for k in ("reached", "success", "lost", "gompertz"):
         df[k] = df[k].astype(str).str.lower().eq("true")
@@ -574,7 +588,7 @@ COMPARISONS = {"policy_vs_baselines": _policy_vs_baselines, "treatment": _treatm
 
 
 def report_study(out: str | Path) -> str:
-    """table.md of the study dir ``out``, computed from its episodes.csv and study.json alone."""
+    """table.md of the study dir ``out``, computed from its episodes file and study.json alone."""
     out = Path(out)
     study, df = _read(out)
     comp = study.get("comparison", {}).get("kind")
@@ -586,7 +600,7 @@ def report_study(out: str | Path) -> str:
     lines = [f"# Study: {study['kind']}", "",
              f"Eval seed {study['seed']} (env seed {study['env_seed']}: every controller on the same "
              f"episodes); policy seeds {seeds or '-'}; git {study.get('git_commit')}; rollouts "
-             f"{study.get('wall_time_s')} s. Built from {EPISODES_FILE} by "
+             f"{study.get('wall_time_s')} s. Built from {episodes_file(out).name} by "
              "`buv.experiments.studies.report_study` (`python -m buv.report <this dir>`).", "",
              "Success: reached, held (>= "
              f"{study['hold_min']} of the steps from the first entry on) and never lost, with its "
