@@ -1,7 +1,7 @@
 # @package _global_
-# experiment=robust with a residual action space (ours; issue 19's levers L4, L7, L9 and L18,
+# experiment=robust with a residual action space (ours; issue 19's levers L4, L7, L9, L18 and L19,
 # docs/performance.md, "A policy for every scenario"): the PID of eq. 17 acts on every step inside
-# the env and the agent learns a correction of at most +-0.3 to its fin commands; the actor's
+# the env and the agent learns a correction of at most +-0.1 to its fin commands; the actor's
 # output layer starts at zero, so the untrained policy is the PID exactly and learns what the PID
 # lacks on a moving target or under a push. The PID inside is not the tuned default (tuned on the
 # static target) but the per-loop retune that buv.experiments.pid_family chose on the validation
@@ -24,7 +24,8 @@ defaults:
 env:
   residual:
     enabled: true
-    scale: 0.3              # the correction's range; 1.0 (free to override the PID) trained worse
+    scale: 0.1              # the correction's range (L19); at 0.3 (L18) it cost static targets and state
+                            # noise up to 2 reward against this PID; 1.0 (free to override it) trained worse
     before_clip: true       # after the clip, the correction held a saturated PID back: reached later
     penalty: 1.0            # 4.0 pulled it too far back (static and perturbed plants below the PID)
     pid:                    # x1.25-r2 of docs/results/pid_family; integral gains the default's
