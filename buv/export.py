@@ -24,6 +24,14 @@ step, when ``memory`` is ignored, else 0), and returns ``memory_out`` [batch, M]
 The controller feeds ``memory_out`` back as the next ``memory`` (``examples/deploy.py``);
 ``policy.json`` gives M and the inputs.
 
+A policy trained with a residual action space (``env.residual.enabled``, e.g.
+``experiment=residual``) is a correction to the PID of eq. 17 running beside it, so the graph holds
+that PID too, with the run's gains (``env.residual.pid``): fins = clip(PID + scale x the network's
+output, -1, 1), the correction added to the PID's sums before their clip where the run did
+(``env.residual.before_clip``), as the env executed it in training. The PID's integrals and
+previous errors are memory as well: ``memory`` = [the last observation, the last fins, the PID's
+state], zeroed by ``first`` as the env zeroes them at a reset.
+
 Keys: ``format`` (onnx | torchscript), ``gompertz`` (auto = as the run trained | true | false),
 ``checkpoint_name`` (best | last, for a run dir), ``out`` (the policy file; the JSON goes beside).
 ONNX needs the ``[export]`` extra (onnx, onnxruntime, onnxscript).
@@ -31,6 +39,7 @@ ONNX needs the ``[export]`` extra (onnx, onnxruntime, onnxscript).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import sys
@@ -40,6 +49,8 @@ from pathlib import Path
 import torch
 from torch import nn
 
+from buv.control.pid import PIDSupervisor
+from buv.transforms.config import ResidualConfig
 from buv.transforms.shaping import ShapingConfig, gompertz
 from buv.transforms.state import STATE_SIZE, stack_frames, tracking_state
 
@@ -62,12 +73,14 @@ class ExportError(ValueError):
 
 class SensorPolicy(nn.Module):
     """sensor [..., 4] = (x_o, y_o, u, r) -> fins [..., 2], everything between inside; with a
-    history or the previous command, ``(sensor, memory, first) -> (fins, memory_out)`` (see the
-    module docstring): ``memory`` = [the last observation, the last fins]."""
+    history, the previous command or a residual PID, ``(sensor, memory, first) -> (fins,
+    memory_out)`` (see the module docstring): ``memory`` = [the last observation, the last fins,
+    the PID's state (residual only)]."""
 
     def __init__(self, net: nn.Module, stochastic: bool, workspace_center, tolerance: float,
                  scale, shaping: ShapingConfig | None, history: int = 1,
-                 previous_action: bool = False):
+                 previous_action: bool = False, residual: ResidualConfig | None = None,
+                 control_dt: float | None = None):
         super().__init__()
         self.net, self.stochastic = net, bool(stochastic)
         self.register_buffer("p_c", torch.tensor(workspace_center, dtype=torch.float32))
@@ -76,14 +89,28 @@ class SensorPolicy(nn.Module):
         self.shaping = shaping
         self.history, self.previous_action = int(history), bool(previous_action)
         self.obs_size = (STATE_SIZE + 2 * self.previous_action) * self.history
+        # the env's ResidualPID, on the same gains, period and workspace centre
+        self.pid = (None if residual is None else
+                    PIDSupervisor(residual.pid, control_dt, workspace_center))
+        self.residual_scale = 0.0 if residual is None else float(residual.scale)
+        self.before_clip = residual is not None and bool(residual.before_clip)
 
     @property
-    def stateful(self) -> bool:
+    def stacked(self) -> bool:
+        """The observation holds more than the current frame of eq. 5."""
         return self.history > 1 or self.previous_action
 
     @property
+    def stateful(self) -> bool:
+        return self.stacked or self.pid is not None
+
+    @property
+    def pid_state_size(self) -> int:
+        return 0 if self.pid is None else self.pid.state_dim
+
+    @property
     def memory_size(self) -> int:
-        return self.obs_size + 2 if self.stateful else 0
+        return self.obs_size + 2 + self.pid_state_size if self.stateful else 0
 
     def forward(self, sensor: torch.Tensor, memory: torch.Tensor | None = None,
                 first: torch.Tensor | None = None):
@@ -93,8 +120,10 @@ class SensorPolicy(nn.Module):
         frame = tracking_state(target_body, velocity, self.p_c, self.inv_scale, self.tolerance)
         if self.stateful:
             fresh = first > 0.5  # an episode's first step: no last observation, fins at rest
+        if self.stacked:
             last_obs = memory[..., :self.obs_size]
-            last_fins = torch.where(fresh, torch.zeros_like(memory[..., -2:]), memory[..., -2:])
+            last = memory[..., self.obs_size:self.obs_size + 2]
+            last_fins = torch.where(fresh, torch.zeros_like(last), last)
             if self.previous_action:
                 frame = torch.cat((frame, last_fins), -1)
             obs = torch.where(fresh, stack_frames(frame, None, self.history),
@@ -103,12 +132,21 @@ class SensorPolicy(nn.Module):
             obs = frame
         out = self.net(obs)
         fins = torch.tanh(out[..., :2]) if self.stochastic else out  # SAC: the TanhNormal's mode
+        if self.pid is not None:  # the env's ResidualPID: the PID plus the scaled correction
+            kept = memory[..., self.obs_size + 2:]
+            pid_state = torch.where(fresh, torch.zeros_like(kept), kept)
+            pid_fins, pid_state = self.pid.control(target_body, pid_state,
+                                                   clip=not self.before_clip)
+            fins = pid_fins + self.residual_scale * fins
         fins = fins.clamp(-1.0, 1.0)  # what the env executes
         if self.shaping is not None:
             c = self.shaping
             fins = gompertz(fins, c.k, c.a, c.b, c.quantum)
         if self.stateful:
-            return fins, torch.cat((obs, fins), -1)
+            if not self.stacked:  # memory keeps its layout: [observation, fins, PID state]
+                obs = torch.zeros_like(memory[..., :self.obs_size])
+            kept = (obs, fins) + ((pid_state,) if self.pid is not None else ())
+            return fins, torch.cat(kept, -1)
         return fins
 
 
@@ -124,9 +162,10 @@ def sensor_policy(policy, gompertz_shaping: bool) -> SensorPolicy:
     net = policy.actor.module[0].module[0] if stochastic else policy.actor.module
     (state,) = [t for t in mdp_transforms(cfg.env) if isinstance(t, TrackingState)]
     obs = cfg.env.observation
+    residual = cfg.env.residual if cfg.env.residual.enabled else None
     return SensorPolicy(net, stochastic, state.p_c.tolist(), state.tolerance, obs.scale,
                         cfg.env.shaping if gompertz_shaping else None, obs.history,
-                        obs.previous_action).eval()
+                        obs.previous_action, residual, cfg.env.sim.control_dt).eval()
 
 
 def export_policy(checkpoint: str | Path, fmt: str = "onnx", gompertz_shaping: str | bool = "auto",
@@ -142,11 +181,6 @@ def export_policy(checkpoint: str | Path, fmt: str = "onnx", gompertz_shaping: s
                           "auto (as the run trained), true or false")
     policy = load_policy(checkpoint, deterministic=True, name=checkpoint_name)
     cfg = policy.config
-    if cfg.env.residual.enabled:  # the network outputs a correction, not the fins' command
-        raise ExportError(f"checkpoint={str(checkpoint)!r}: its run trained with "
-                          "env.residual.enabled=true, so its network is a correction to the PID "
-                          "of eq. 17, not a controller alone; exporting the PID beside it is "
-                          "not supported")
     shaped = cfg.env.shaping.gompertz if gompertz_shaping == "auto" else gompertz_shaping
     module = sensor_policy(policy, shaped)
     out = (Path(policy.info["run_dir"]) / "export" / f"policy{SUFFIX[fmt]}" if out is None
@@ -181,17 +215,24 @@ def export_policy(checkpoint: str | Path, fmt: str = "onnx", gompertz_shaping: s
                     "output": {"memory_out": ["batch", module.memory_size]},
                     "meaning": "feed memory_out back as the next call's memory; first = 1 on an "
                                "episode's first step (memory ignored), else 0",
+                    "layout": {"observation": module.obs_size, "fins": 2,
+                               "pid_state": module.pid_state_size},
                     "history": module.history, "previous_action": module.previous_action}
                    if module.stateful else None),
         "control_period_s": cfg.env.sim.control_dt,
         "in_graph": {"observation": "eq. 5 (bearing, D flag, scaled errors)"
-                                    + (f", the last fins, {module.history} frames"
-                                       if module.stateful else ""),
+                                    + (", the last fins" if module.previous_action else "")
+                                    + (f", {module.history} frames" if module.history > 1 else ""),
                      "workspace_center_m": [round(v, 6) for v in module.p_c.tolist()],
                      "tolerance_m": module.tolerance,
                      "observation_scale": list(cfg.env.observation.scale),
                      "actor": f"Fig. 4a, {cfg.algo.name}" + (" (tanh of the mean)"
                                                              if module.stochastic else ""),
+                     "residual": ({"pid": "eq. 17", "gains": dataclasses.asdict(cfg.env.residual.pid),
+                                   "scale": module.residual_scale,
+                                   "before_clip": module.before_clip,
+                                   "fins": "clip(PID + scale * actor, -1, 1)"}
+                                  if module.pid is not None else None),
                      "clip": [-1.0, 1.0],
                      "gompertz": ({"k": cfg.env.shaping.k, "a": cfg.env.shaping.a,
                                    "b": cfg.env.shaping.b, "quantum": cfg.env.shaping.quantum}

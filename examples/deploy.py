@@ -8,7 +8,7 @@ onnxruntime only (no torch, no buv):
 (target position in the body frame [m] from the stereo camera, surge speed [m/s], yaw rate
 [rad/s]) and ``fins`` = [f_1, f_2] (normalised left/right fin frequencies in [-1, 1]), and the
 control period. A policy with memory (a history of observations or the previous command, e.g.
-``experiment=robust``) also takes ``memory`` and ``first`` and returns ``memory_out``:
+``experiment=robust``; the PID's integrals of a residual policy, ``experiment=residual``) also takes ``memory`` and ``first`` and returns ``memory_out``:
 ``Policy`` keeps it between calls and ``reset()`` starts a new episode. On the vehicle,
 ``read_sensors`` and ``command_fins`` are the board's drivers;
 ``--demo`` feeds a fixed reading (a target 0.8 m ahead, 0.2 m to starboard, at rest) instead.

@@ -358,15 +358,17 @@ def test_checkpoint_eval_on_a_real_sweep(tiny_sweep, tmp_path):
             r["cumulative_reward"]))
 
 
-def test_a_residual_run_evaluates_beside_the_pid_alone_and_does_not_export(trained_run, tmp_path):
+def test_a_residual_run_evaluates_beside_the_pid_alone_and_exports_with_its_pid(trained_run, tmp_path):
     """A run trained with ``env.residual.enabled=true`` is evaluated in its own env (the PID plus
     its correction), while the PID baseline beside it runs without the residual PID under it:
     its row is the PID-alone evaluation's to the digit (and the training loop's validation of the
-    PID is a plain run's). Its network alone is no controller, so
-    ``buv-export`` refuses it, saying why."""
+    PID is a plain run's). Its network alone is no controller, so ``buv-export`` puts the run's
+    PID in the graph, its state in the memory: the exported policy commands the fins the env
+    executed, step by step over an episode."""
     from conftest import metrics_rows, tiny_run_overrides
 
-    from buv.export import ExportError, export_policy
+    from buv import load_policy, make_env
+    from buv.export import export_policy
 
     run = trained_run(*tiny_run_overrides("ddpg", "none"), "env.residual.enabled=true")
     plain = trained_run(*tiny_run_overrides("ddpg", "none"))  # test_video's run, shared
@@ -382,6 +384,21 @@ def test_a_residual_run_evaluates_beside_the_pid_alone_and_does_not_export(train
     assert len(labels) == 2 and "pid" in labels
     for set_name in ("starts", "test"):
         assert cond[set_name]["pid"] == ref[set_name]["pid"]
-    with pytest.raises(ExportError, match=r"env.residual.enabled=true, so its network is a "
-                                          r"correction to the PID"):
-        export_policy(run, out=tmp_path / "policy.onnx")
+    meta = export_policy(run, "torchscript", out=tmp_path / "policy.pt")
+    assert meta["memory"]["layout"] == {"observation": 6, "fins": 2, "pid_state": 5}
+    assert meta["in_graph"]["residual"]["scale"] == 1.0  # the run's env.residual
+    policy = load_policy(run)
+    env = make_env(1, cfg=policy.config.env, seed=3)
+    with torch.no_grad():
+        td = env.rollout(40, policy, break_when_any_done=True)
+    tb, vel = td["target_body"][0], td["vehicle_velocity"][0]
+    sensor = torch.cat((tb[:, :2], vel[:, 0:1], vel[:, 2:3]), -1)
+    graph = torch.jit.load(str(tmp_path / "policy.pt"))
+    memory, got = torch.zeros(1, 13), []
+    for t, s in enumerate(sensor):
+        fins, memory = graph(s[None], memory, torch.tensor([[float(t == 0)]]))
+        got.append(fins[0])
+    want = td["next", "fin_command"][0]
+    torch.testing.assert_close(torch.stack(got), want, rtol=0, atol=1e-5)
+    assert not torch.allclose(want, td["action"][0])  # the executed command is not the network's
+    assert len(sensor) > 20

@@ -261,6 +261,50 @@ def test_exported_history_policy_acts_as_the_eager_one_over_a_whole_episode(robu
     assert len(sensor) > 20
 
 
+@pytest.fixture(scope="module")
+def residual_run(tmp_path_factory) -> Path:
+    """A tiny run of ``experiment=residual`` (robust's history + the retuned PID inside the env)."""
+    run_dir = tmp_path_factory.mktemp("residual") / "run"
+    proc = run_m("buv.train", "experiment=residual", *TINY, f"hydra.run.dir={run_dir}", timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return run_dir
+
+
+@pytest.mark.skipif(importlib.util.find_spec("onnxruntime") is None,
+                    reason="the [export] extra (onnx, onnxruntime) is not installed")
+def test_exported_residual_policy_commands_what_the_env_executed_over_a_whole_episode(
+        residual_run, tmp_path):
+    """``experiment=residual``'s graph holds the history, the last command and the PID with the
+    preset's gains: through ``examples/deploy.py`` it gives the fins the env executed (the PID
+    plus the scaled correction), step by step, twice (the PID's memory restarts with ``reset``)."""
+    from buv.control import PIDConfig
+    from buv.export import export_policy
+
+    meta = export_policy(residual_run, "onnx", out=tmp_path / "policy.onnx")
+    saved = json.loads(Path(meta["json"]).read_text())
+    assert saved["memory"]["layout"] == {"observation": 24, "fins": 2, "pid_state": 5}
+    cfg = buv.load_policy(residual_run).config.env.residual
+    assert saved["in_graph"]["residual"]["gains"]["p_r"] == cfg.pid.p_r != PIDConfig().p_r
+    policy = buv.load_policy(residual_run)
+    env = buv.make_env(1, cfg=policy.config.env, seed=3, task__target__kind="line")
+    with torch.no_grad():
+        td = env.rollout(60, policy, break_when_any_done=True)
+    tb, vel = td["target_body"][0], td["vehicle_velocity"][0]
+    sensor = torch.cat((tb[:, :2], vel[:, 0:1], vel[:, 2:3]), -1)
+    want = td["next", "fin_command"][0].numpy()
+    sys.path.insert(0, str(ROOT / "examples"))
+    try:
+        from deploy import Policy
+    finally:
+        sys.path.pop(0)
+    onnx_policy = Policy(tmp_path / "policy.onnx")
+    for _ in range(2):
+        onnx_policy.reset()
+        got = np.stack([onnx_policy(s.numpy()) for s in sensor])
+        np.testing.assert_allclose(got, want, atol=1e-5)
+    assert len(sensor) > 20
+
+
 # --- the Section VII study ----------------------------------------------------------------------------
 def test_section7_grid_is_every_scenario_from_random_starts_then_the_shaped_ones():
     from buv.experiments.section7 import GOMPERTZ_SCENARIOS, grid

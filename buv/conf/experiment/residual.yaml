@@ -16,7 +16,8 @@
 #   python -m buv.train experiment=residual seed=0
 #   python -m buv.eval checkpoint=runs/<date>/<time> controller=both scenarios=all
 # Chosen on the training validation stream and a validation evaluation (eval seed 1), never on
-# the reported test starts. Its network alone is no controller: buv-export refuses it.
+# the reported test starts. Its network alone is no controller: buv-export puts the PID in the
+# exported graph beside it.
 defaults:
   - robust
   - override /supervision: none
