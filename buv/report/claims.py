@@ -453,7 +453,7 @@ def _section7(root: Path, seed: int, first: int) -> list[Claim]:
             ("residual", "(ours) The same for the PID plus a learned correction",
              "`experiment=residual` (trained on a mixture of static and moving targets; inside "
              "the env a PID retuned for them, `pid_family`'s choice on the validation stream, to "
-             "which the policy adds at most +-0.3 per fin); the same episodes")):
+             "which the policy adds at most +-0.1 per fin); the same episodes")):
         if not (root / "section7" / sub / "study.json").is_file():
             continue
         study, df = _read(root / "section7" / sub)
