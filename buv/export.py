@@ -49,8 +49,9 @@ from pathlib import Path
 import torch
 from torch import nn
 
-from buv.control.pid import PIDSupervisor
+from buv.control.pid import PIDSupervisor, make_pid
 from buv.transforms.config import ResidualConfig
+from buv.transforms.residual import residual_command
 from buv.transforms.shaping import ShapingConfig, gompertz
 from buv.transforms.state import STATE_SIZE, stack_frames, tracking_state
 
@@ -80,7 +81,7 @@ class SensorPolicy(nn.Module):
     def __init__(self, net: nn.Module, stochastic: bool, workspace_center, tolerance: float,
                  scale, shaping: ShapingConfig | None, history: int = 1,
                  previous_action: bool = False, residual: ResidualConfig | None = None,
-                 control_dt: float | None = None):
+                 pid: PIDSupervisor | None = None):
         super().__init__()
         self.net, self.stochastic = net, bool(stochastic)
         self.register_buffer("p_c", torch.tensor(workspace_center, dtype=torch.float32))
@@ -89,9 +90,10 @@ class SensorPolicy(nn.Module):
         self.shaping = shaping
         self.history, self.previous_action = int(history), bool(previous_action)
         self.obs_size = (STATE_SIZE + 2 * self.previous_action) * self.history
-        # the env's ResidualPID, on the same gains, period and workspace centre
-        self.pid = (None if residual is None else
-                    PIDSupervisor(residual.pid, control_dt, workspace_center))
+        if (residual is None) != (pid is None):
+            raise ValueError("a residual policy needs its run's env.residual and the PID it runs "
+                             "(make_pid of env.residual.pid), both or neither")
+        self.pid = pid  # the env's ResidualPID: the same gains, period and workspace centre
         self.residual_scale = 0.0 if residual is None else float(residual.scale)
         self.before_clip = residual is not None and bool(residual.before_clip)
 
@@ -135,10 +137,10 @@ class SensorPolicy(nn.Module):
         if self.pid is not None:  # the env's ResidualPID: the PID plus the scaled correction
             kept = memory[..., self.obs_size + 2:]
             pid_state = torch.where(fresh, torch.zeros_like(kept), kept)
-            pid_fins, pid_state = self.pid.control(target_body, pid_state,
-                                                   clip=not self.before_clip)
-            fins = pid_fins + self.residual_scale * fins
-        fins = fins.clamp(-1.0, 1.0)  # what the env executes
+            fins, pid_state = residual_command(self.pid, target_body, pid_state,
+                                               self.residual_scale * fins, self.before_clip)
+        else:
+            fins = fins.clamp(-1.0, 1.0)  # what the env executes
         if self.shaping is not None:
             c = self.shaping
             fins = gompertz(fins, c.k, c.a, c.b, c.quantum)
@@ -163,9 +165,10 @@ def sensor_policy(policy, gompertz_shaping: bool) -> SensorPolicy:
     (state,) = [t for t in mdp_transforms(cfg.env) if isinstance(t, TrackingState)]
     obs = cfg.env.observation
     residual = cfg.env.residual if cfg.env.residual.enabled else None
+    pid = None if residual is None else make_pid(residual.pid, cfg.env.sim, cfg.env.task)
     return SensorPolicy(net, stochastic, state.p_c.tolist(), state.tolerance, obs.scale,
                         cfg.env.shaping if gompertz_shaping else None, obs.history,
-                        obs.previous_action, residual, cfg.env.sim.control_dt).eval()
+                        obs.previous_action, residual, pid).eval()
 
 
 def export_policy(checkpoint: str | Path, fmt: str = "onnx", gompertz_shaping: str | bool = "auto",

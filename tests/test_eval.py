@@ -394,7 +394,7 @@ def test_a_residual_run_evaluates_beside_the_pid_alone_and_exports_with_its_pid(
     tb, vel = td["target_body"][0], td["vehicle_velocity"][0]
     sensor = torch.cat((tb[:, :2], vel[:, 0:1], vel[:, 2:3]), -1)
     graph = torch.jit.load(str(tmp_path / "policy.pt"))
-    memory, got = torch.zeros(1, 13), []
+    memory, got = torch.zeros(1, meta["memory"]["inputs"]["memory"][1]), []
     for t, s in enumerate(sensor):
         fins, memory = graph(s[None], memory, torch.tensor([[float(t == 0)]]))
         got.append(fins[0])

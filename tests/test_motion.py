@@ -211,13 +211,19 @@ TINY = ["num_envs=4", "total_frames=128", "collector.frames_per_batch=64",
         "logger=none", "logger.progress_bar=false"]
 
 
+def _tiny_run(tmp_path_factory, experiment: str) -> Path:
+    """``python -m buv.train experiment=<experiment>`` for the TINY budget, in a fresh dir."""
+    run_dir = tmp_path_factory.mktemp(experiment) / "run"
+    proc = run_m("buv.train", f"experiment={experiment}", *TINY, f"hydra.run.dir={run_dir}",
+                 timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return run_dir
+
+
 @pytest.fixture(scope="module")
 def robust_run(tmp_path_factory) -> Path:
     """A tiny run of ``experiment=robust`` (mixture, mixed disturbances, 3 frames + command)."""
-    run_dir = tmp_path_factory.mktemp("robust") / "run"
-    proc = run_m("buv.train", "experiment=robust", *TINY, f"hydra.run.dir={run_dir}", timeout=600)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    return run_dir
+    return _tiny_run(tmp_path_factory, "robust")
 
 
 def test_robust_run_trains_and_loads_with_the_stacked_observation(robust_run):
@@ -227,7 +233,9 @@ def test_robust_run_trains_and_loads_with_the_stacked_observation(robust_run):
     assert policy(torch.zeros(5, 24)).shape == (5, 2)
 
 
-def _episode(policy, steps=60):
+def _episode(policy, steps=60, key="action"):
+    """One line-target episode of ``policy`` in its own env: the sensor readings [T, 4] and
+    ``key`` [T, 2] (the policy's action, or the env's executed ``("next", "fin_command")``)."""
     env = buv.make_env(1, cfg=policy.config.env, seed=3, task__target__kind="line",
                        disturbance__state__enabled=False, disturbance__control__enabled=False,
                        disturbance__push__enabled=False)
@@ -235,7 +243,17 @@ def _episode(policy, steps=60):
         td = env.rollout(steps, policy, break_when_any_done=True)
     tb, vel = td["target_body"][0], td["vehicle_velocity"][0]
     sensor = torch.cat((tb[:, :2], vel[:, 0:1], vel[:, 2:3]), -1)
-    return sensor, td["action"][0]
+    return sensor, td[key][0]
+
+
+def _deployed(onnx_file: Path):
+    """``examples/deploy.py``'s ``Policy`` on ``onnx_file`` (numpy + onnxruntime, no torch)."""
+    sys.path.insert(0, str(ROOT / "examples"))
+    try:
+        from deploy import Policy
+    finally:
+        sys.path.pop(0)
+    return Policy(onnx_file)
 
 
 @pytest.mark.skipif(importlib.util.find_spec("onnxruntime") is None,
@@ -248,12 +266,7 @@ def test_exported_history_policy_acts_as_the_eager_one_over_a_whole_episode(robu
     meta = export_policy(robust_run, "onnx", out=tmp_path / "policy.onnx")
     assert json.loads(Path(meta["json"]).read_text())["memory"]["inputs"]["memory"] == ["batch", 26]
     sensor, want = _episode(buv.load_policy(robust_run))
-    sys.path.insert(0, str(ROOT / "examples"))
-    try:
-        from deploy import Policy
-    finally:
-        sys.path.pop(0)
-    onnx_policy = Policy(tmp_path / "policy.onnx")
+    onnx_policy = _deployed(tmp_path / "policy.onnx")
     for _ in range(2):  # reset() starts the second episode afresh
         onnx_policy.reset()
         got = np.stack([onnx_policy(s.numpy()) for s in sensor])
@@ -264,10 +277,7 @@ def test_exported_history_policy_acts_as_the_eager_one_over_a_whole_episode(robu
 @pytest.fixture(scope="module")
 def residual_run(tmp_path_factory) -> Path:
     """A tiny run of ``experiment=residual`` (robust's history + the retuned PID inside the env)."""
-    run_dir = tmp_path_factory.mktemp("residual") / "run"
-    proc = run_m("buv.train", "experiment=residual", *TINY, f"hydra.run.dir={run_dir}", timeout=600)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    return run_dir
+    return _tiny_run(tmp_path_factory, "residual")
 
 
 @pytest.mark.skipif(importlib.util.find_spec("onnxruntime") is None,
@@ -283,25 +293,15 @@ def test_exported_residual_policy_commands_what_the_env_executed_over_a_whole_ep
     meta = export_policy(residual_run, "onnx", out=tmp_path / "policy.onnx")
     saved = json.loads(Path(meta["json"]).read_text())
     assert saved["memory"]["layout"] == {"observation": 24, "fins": 2, "pid_state": 5}
-    cfg = buv.load_policy(residual_run).config.env.residual
-    assert saved["in_graph"]["residual"]["gains"]["p_r"] == cfg.pid.p_r != PIDConfig().p_r
     policy = buv.load_policy(residual_run)
-    env = buv.make_env(1, cfg=policy.config.env, seed=3, task__target__kind="line")
-    with torch.no_grad():
-        td = env.rollout(60, policy, break_when_any_done=True)
-    tb, vel = td["target_body"][0], td["vehicle_velocity"][0]
-    sensor = torch.cat((tb[:, :2], vel[:, 0:1], vel[:, 2:3]), -1)
-    want = td["next", "fin_command"][0].numpy()
-    sys.path.insert(0, str(ROOT / "examples"))
-    try:
-        from deploy import Policy
-    finally:
-        sys.path.pop(0)
-    onnx_policy = Policy(tmp_path / "policy.onnx")
+    cfg = policy.config.env.residual
+    assert saved["in_graph"]["residual"]["gains"]["p_r"] == cfg.pid.p_r != PIDConfig().p_r
+    sensor, want = _episode(policy, key=("next", "fin_command"))
+    onnx_policy = _deployed(tmp_path / "policy.onnx")
     for _ in range(2):
         onnx_policy.reset()
         got = np.stack([onnx_policy(s.numpy()) for s in sensor])
-        np.testing.assert_allclose(got, want, atol=1e-5)
+        np.testing.assert_allclose(got, want.numpy(), atol=1e-5)
     assert len(sensor) > 20
 
 

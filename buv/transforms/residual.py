@@ -27,6 +27,17 @@ from buv.transforms._common import reset_mask
 from buv.transforms.config import ResidualConfig
 
 
+def residual_command(pid: PIDSupervisor, target_body: torch.Tensor, state: torch.Tensor,
+                     correction: torch.Tensor, before_clip: bool
+                     ) -> tuple[torch.Tensor, torch.Tensor]:
+    """The executed fin command [..., 2] of the residual action space, clip(pid + correction, -1,
+    1) with ``correction`` = scale * action (the PID's sums before their clip with
+    ``before_clip``), and the PID's next state. One definition for the env (``ResidualPID``) and
+    the exported graph (``buv.export``)."""
+    pid_action, state = pid.control(target_body, state, clip=not before_clip)
+    return (pid_action + correction).clamp(-1.0, 1.0), state
+
+
 class ResidualPID(Transform):
     """Adds the PID's fin command to the agent's ``action`` before the env executes it (an inverse,
     i.e. action, transform: after the other action transforms in a Compose, whose inverses run
@@ -50,12 +61,13 @@ class ResidualPID(Transform):
         if self.state is None or self.state.shape[:-1] != tb.shape[:-1]:
             self.state = torch.zeros(*tb.shape[:-1], self.pid.state_dim, dtype=tb.dtype,
                                      device=tb.device)
-        pid_action, self.state = self.pid.control(tb, self.state, clip=not self.before_clip)
         key = self.in_keys_inv[0]
         correction = self.scale * tensordict.get(key)
         if self.penalty:
             self._correction_sq = correction.square().sum(-1, keepdim=True)
-        tensordict.set(key, (pid_action + correction).clamp(-1.0, 1.0))
+        command, self.state = residual_command(self.pid, tb, self.state, correction,
+                                               self.before_clip)
+        tensordict.set(key, command)
         return tensordict
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
@@ -71,4 +83,4 @@ class ResidualPID(Transform):
         return tensordict_reset
 
 
-__all__ = ["ResidualPID"]
+__all__ = ["ResidualPID", "residual_command"]
