@@ -288,3 +288,49 @@ def test_a_schedule_needs_the_run_length_and_its_values_are_checked(env):
         with pytest.raises(ConfigError, match=rf"^algo\.{key}="):
             load_config({"algo": {key: value}})
 
+
+
+@pytest.mark.parametrize("algo", ALGOS)
+def test_batched_critic_ensemble_trains_bit_for_bit_as_torchrls_vmap(algo, env, transitions):
+    """Where the loss's vmapped critic callers are replaced (``buv.algorithms.ensemble``: TD3,
+    SAC, REDQ, not the batch-normalised critics of CrossQ, DDPG has none), four updates leave
+    every parameter, target and optimizer-visible tensor of the loss equal, bit for bit, to the
+    same updates with TorchRL's vmap restored; a tensordict of another batch shape goes to vmap."""
+    from buv.algorithms.ensemble import CALLERS
+
+    def run(restore_vmap: bool):
+        learner = _learner(algo, env)
+        lm = learner.loss_module
+        replaced = [n for n in CALLERS
+                    if getattr(getattr(lm, n, None), "__module__", "") == "buv.algorithms.ensemble"]
+        if restore_vmap and replaced:
+            lm._make_vmap()
+        torch.manual_seed(1)
+        gen = torch.Generator().manual_seed(2)
+        for _ in range(4):
+            learner.update(transitions[torch.randint(len(transitions), (32,), generator=gen)])
+        return replaced, lm.state_dict()
+
+    replaced, batched = run(False)
+    entry = get_algorithm(algo)
+    has_callers = any(hasattr(_learner(algo, env).loss_module, n) for n in CALLERS)
+    assert bool(replaced) == (has_callers and not entry.critic_batch_norm)
+    assert bool(replaced) == (algo in ("td3", "sac", "redq"))  # the registry as of this test
+    _, vmapped = run(True)
+    assert batched.keys() == vmapped.keys()
+    for k in batched:
+        assert torch.equal(batched[k], vmapped[k]), k
+    if replaced:
+        lm = _learner(algo, env).loss_module
+        name = replaced[0]
+        ref = _learner(algo, env).loss_module
+        ref._make_vmap()
+        E = lm.num_qvalue_nets
+        odd = transitions[:24].select("observation", "action").reshape(4, 6)  # [4, 6]: not its shape
+        if CALLERS[name] == 1:  # N0 takes a [B] batch; a [4, 6] one is vmap's
+            args = (odd, lm.qvalue_network_params)
+        else:  # 00 takes [E, B]; an [E, 4, 6] one is vmap's
+            args = (odd.expand(E, 4, 6), lm.qvalue_network_params)
+        got = getattr(lm, name)(*args)["state_action_value"]
+        want = getattr(ref, name)(*args)["state_action_value"]
+        assert got.shape == want.shape == (E, 4, 6, 1) and torch.equal(got, want)

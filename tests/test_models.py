@@ -155,3 +155,25 @@ def test_zero_actor_output_starts_at_action_zero_keeps_the_other_layers_and_stil
 def test_model_config_rejects_a_zero_actor_output_that_is_not_a_bool():
     with pytest.raises(ValueError, match=r"^model\.zero_actor_output='yes' is not allowed.*true or false"):
         ModelConfig(zero_actor_output="yes").validate()
+
+
+def test_critic_ensemble_forward_is_forward_under_each_stacked_parameter_set():
+    """``ensemble_forward`` on E = 3 stacked parameter sets equals ``forward`` with each set
+    swapped in, for a batch shared by the sets and for a batch per set; the batch-normalised
+    critic refuses it (its statistics are module state)."""
+    torch.manual_seed(0)
+    critics = [make_critic() for _ in range(3)]
+    net = critics[0].module
+    stacked = torch.stack([TensorDict.from_module(c.module) for c in critics])
+    s, a = torch.randn(5, 6), torch.rand(5, 2) * 2 - 1
+    shared = net.ensemble_forward(stacked, s, a)
+    per_set = net.ensemble_forward(stacked, s.expand(3, 5, 6), a.expand(3, 5, 2))
+    assert shared.shape == per_set.shape == (3, 5, 1)
+    for e, c in enumerate(critics):
+        torch.testing.assert_close(shared[e], c.module(s, a))
+        torch.testing.assert_close(per_set[e], c.module(s, a))
+    assert net.supports_ensemble_forward
+    bn = make_critic(batch_norm=True).module
+    assert not bn.supports_ensemble_forward
+    with pytest.raises(ValueError, match="batch-normalised"):
+        bn.ensemble_forward(TensorDict.from_module(bn).expand(3), s, a)

@@ -100,11 +100,15 @@ class Algorithm:
                   action_spec: TensorSpec | None = None) -> LossModule:
         """The TorchRL loss over ``actor`` / ``critic`` with a TD(0) value estimator at
         ``cfg.gamma`` (eq. 14: ``delta = r + gamma Q'(s', a') - Q(s, a)``; ``gamma^m`` for an
-        n-step transition that has ``STEPS_KEY``). ``cfg`` is trusted: it was validated where it
-        was built (``buv.config.load_config``, or ``check``)."""
+        n-step transition that has ``STEPS_KEY``), its critic ensemble called as one batched
+        forward where the critic offers one (``buv.algorithms.ensemble``). ``cfg`` is trusted: it
+        was validated where it was built (``buv.config.load_config``, or ``check``)."""
         from torchrl.objectives import ValueEstimators
 
+        from buv.algorithms.ensemble import batch_critic_calls
+
         loss = self.build_loss(cfg, actor, critic, action_spec)
+        batch_critic_calls(loss)  # the critic ensemble as one batched forward, where it can be
         loss.make_value_estimator(ValueEstimators.TD0, gamma=cfg.gamma)
         loss.value_estimator.set_keys(steps_to_next_obs=STEPS_KEY)
         return loss

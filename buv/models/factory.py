@@ -5,7 +5,8 @@ Every algorithm sees the same keys: the actor reads ``observation`` and writes `
 networks know no algorithm: the caller chooses a deterministic or a stochastic actor and a plain or
 batch-normalised critic (an algorithm's registry entry says which it needs). An ensemble of
 critics is one critic replicated by the TorchRL loss (``num_qvalue_nets``), which gives
-independently initialised parameter sets behind one vmapped module.
+independently initialised parameter sets behind one vmapped module; the critic can evaluate them
+all in one batched forward (``FusionCritic.ensemble_forward``).
 """
 
 from __future__ import annotations

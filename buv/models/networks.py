@@ -8,6 +8,10 @@ choice; we keep them exactly so that the architecture is not one of the differen
 results and theirs. Initialisation is PyTorch's default (the paper does not give one); an option,
 ``zero_output_layer``, zeroes the actor's output layer (ours).
 
+The critic also evaluates itself under stacked parameter sets (``FusionCritic.ensemble_forward``),
+the arithmetic ``torch.vmap`` of ``forward`` does, without vmap's per-call machinery: an ensemble
+of critics is one call (ours; ``buv.algorithms.ensemble`` says who calls it).
+
 Ours, an option: the critic with ``BatchNorm1d`` on each hidden layer's pre-activation (the fused
 embedding and each hidden layer of the head), for algorithms that replace target networks by batch
 statistics. Off, the critic is exactly Fig. 4b.
@@ -16,9 +20,13 @@ statistics. Off, the critic is exactly Fig. 4b.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import torch
 from torch import nn
+
+if TYPE_CHECKING:
+    from tensordict import TensorDictBase
 
 
 def mlp(in_dim: int, hidden: Sequence[int], activations: Sequence[type[nn.Module]],
@@ -76,6 +84,38 @@ class FusionCritic(nn.Module):
         lead = fused.shape[:-1]
         out = self.head(self.fuse_act(self.fuse_norm(fused.reshape(-1, fused.shape[-1]))))
         return out.reshape(*lead, 1)
+
+    @property
+    def supports_ensemble_forward(self) -> bool:
+        """Whether ``ensemble_forward`` applies: not with batch norm, whose statistics are the
+        module's state rather than a function of its parameters."""
+        return isinstance(self.fuse_norm, nn.Identity)
+
+    def ensemble_forward(self, params: TensorDictBase, observation: torch.Tensor,
+                         action: torch.Tensor) -> torch.Tensor:
+        """``forward`` for each of ``E`` parameter sets at once: ``params`` is this module's
+        parameters stacked, a TensorDict of batch [E] keyed as ``named_parameters`` (each weight
+        [E, out, in]); ``observation`` / ``action`` are [B, .] (the same batch for every set) or
+        [E, B, .] (a batch per set). Returns [E, B, 1].
+
+        Each layer is ``matmul(x, W^T) + b`` broadcast over the sets: the operations
+        ``torch.vmap`` of ``forward`` runs, in the same order, so values and gradients are those
+        of vmap bit for bit (``tests/test_learner.py``)."""
+        if not self.supports_ensemble_forward:
+            raise ValueError("ensemble_forward of a batch-normalised FusionCritic: its batch "
+                             "statistics are module state; call forward per parameter set")
+        fused = _linear(params, "state_embed", observation) + _linear(params, "action_embed", action)
+        x = self.fuse_act(fused)
+        for i, layer in enumerate(self.head):
+            x = _linear(params, f"head.{i}", x) if isinstance(layer, nn.Linear) else layer(x)
+        return x
+
+
+def _linear(params: TensorDictBase, name: str, x: torch.Tensor) -> torch.Tensor:
+    """``nn.Linear`` named ``name`` under stacked parameters (weight [E, out, in], bias [E, out]),
+    as vmap lowers ``F.linear``: a broadcast matmul, then the bias."""
+    key = tuple(name.split("."))
+    return torch.matmul(x, params.get((*key, "weight")).mT) + params.get((*key, "bias")).unsqueeze(-2)
 
 
 def actor_trunk(obs_dim: int, hidden: Sequence[int], out_dim: int) -> nn.Sequential:

@@ -10,8 +10,9 @@ The actor's term is TD3's ``-Q_1(s, pi(s))`` on the first critic, as ``TD3Loss.a
 defines it, but evaluated on that critic alone: ``actor_loss`` runs the whole vmapped ensemble on
 ``pi(s)`` and keeps row 0, so every actor update paid a second critic's forward and backward for
 nothing (docs/performance.md, "TorchRL's losses against their floors"). ``actor_loss_first_critic``
-uses the loss's own parameters, detached critic copy, priority weights and reduction, so its value
-and gradient are ``actor_loss``'s (``tests/test_learner.py`` checks both against it).
+uses the loss's own parameters, detached critic copy, critic caller, priority weights and
+reduction, so its value and gradient are ``actor_loss``'s (``tests/test_learner.py`` checks both
+against it).
 """
 
 from __future__ import annotations
@@ -73,10 +74,10 @@ def actor_loss_first_critic(loss: TD3Loss, batch):
     td = batch.select(*loss.actor_network.in_keys, strict=False)
     with loss.actor_network_params.to_module(loss.actor_network, preserve_module_state=False):
         td = loss.actor_network(td)
-    critic0 = loss._cached_detach_qvalue_network_params[0]
-    with critic0.to_module(loss.qvalue_network, preserve_module_state=False):
-        td = loss.qvalue_network(td.select(*loss.qvalue_network.in_keys, strict=False))
-    q = td.get(loss.tensor_keys.state_action_value).squeeze(-1)
+    critic0 = loss._cached_detach_qvalue_network_params[:1]  # an ensemble of one
+    td = td.select(*loss.qvalue_network.in_keys, strict=False).expand(1, *td.batch_size)
+    td = loss._vmap_qvalue_network00(td, critic0)  # batched where the critic allows (ensemble.py)
+    q = td.get(loss.tensor_keys.state_action_value)[0].squeeze(-1)
     return loss._reduce_loss(-q, tensordict=batch, weights=loss._maybe_get_priority_weight(batch))
 
 
