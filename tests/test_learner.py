@@ -312,16 +312,15 @@ def test_batched_critic_ensemble_trains_bit_for_bit_as_torchrls_vmap(algo, env, 
         return replaced, lm.state_dict()
 
     replaced, batched = run(False)
-    entry = get_algorithm(algo)
-    has_callers = any(hasattr(_learner(algo, env).loss_module, n) for n in CALLERS)
-    assert bool(replaced) == (has_callers and not entry.critic_batch_norm)
+    lm = _learner(algo, env).loss_module
+    has_callers = any(hasattr(lm, n) for n in CALLERS)
+    assert bool(replaced) == (has_callers and not get_algorithm(algo).critic_batch_norm)
     assert bool(replaced) == (algo in ("td3", "sac", "redq"))  # the registry as of this test
     _, vmapped = run(True)
     assert batched.keys() == vmapped.keys()
     for k in batched:
         assert torch.equal(batched[k], vmapped[k]), k
     if replaced:
-        lm = _learner(algo, env).loss_module
         name = replaced[0]
         ref = _learner(algo, env).loss_module
         ref._make_vmap()

@@ -31,22 +31,18 @@ CALLERS = {"_vmap_qvalue_network00": 2,  # TD3, REDQ: a [E, B] tensordict
            "_vmap_qnetworkN0": 1}  # SAC, CrossQ: a [B] tensordict
 
 
-def batch_critic_calls(loss: LossModule) -> list[str]:
+def batch_critic_calls(loss: LossModule) -> None:
     """Replaces ``loss``'s vmapped critic callers by calls of the critic's ``ensemble_forward``,
-    where the critic has one; returns the names of the callers replaced (none: the loss is
-    untouched)."""
+    where the critic has one (else the loss is untouched)."""
     critic = getattr(loss, "qvalue_network", None)
     net = getattr(critic, "module", None)
     if net is None or not getattr(net, "supports_ensemble_forward", False):
-        return []
-    replaced = []
+        return
     for name, batch_dims in CALLERS.items():
         vmapped = getattr(loss, name, None)
         if vmapped is not None:
             setattr(loss, name, _caller(net.ensemble_forward, critic.in_keys, critic.out_keys[0],
                                         batch_dims, vmapped))
-            replaced.append(name)
-    return replaced
 
 
 def _caller(forward: Callable, in_keys, out_key, batch_dims: int, vmapped: Callable) -> Callable:

@@ -104,18 +104,18 @@ class FusionCritic(nn.Module):
         if not self.supports_ensemble_forward:
             raise ValueError("ensemble_forward of a batch-normalised FusionCritic: its batch "
                              "statistics are module state; call forward per parameter set")
-        fused = _linear(params, "state_embed", observation) + _linear(params, "action_embed", action)
-        x = self.fuse_act(fused)
+        fused = (_linear(params.get("state_embed"), observation)
+                 + _linear(params.get("action_embed"), action))
+        x, head = self.fuse_act(fused), params.get("head")
         for i, layer in enumerate(self.head):
-            x = _linear(params, f"head.{i}", x) if isinstance(layer, nn.Linear) else layer(x)
+            x = _linear(head.get(str(i)), x) if isinstance(layer, nn.Linear) else layer(x)
         return x
 
 
-def _linear(params: TensorDictBase, name: str, x: torch.Tensor) -> torch.Tensor:
-    """``nn.Linear`` named ``name`` under stacked parameters (weight [E, out, in], bias [E, out]),
+def _linear(params: TensorDictBase, x: torch.Tensor) -> torch.Tensor:
+    """An ``nn.Linear`` under its stacked parameters (``weight`` [E, out, in], ``bias`` [E, out]),
     as vmap lowers ``F.linear``: a broadcast matmul, then the bias."""
-    key = tuple(name.split("."))
-    return torch.matmul(x, params.get((*key, "weight")).mT) + params.get((*key, "bias")).unsqueeze(-2)
+    return torch.matmul(x, params.get("weight").mT) + params.get("bias").unsqueeze(-2)
 
 
 def actor_trunk(obs_dim: int, hidden: Sequence[int], out_dim: int) -> nn.Sequential:
