@@ -126,6 +126,63 @@ def test_td3_actor_term_on_the_first_critic_alone_equals_torchrls_actor_loss(env
     assert not torch.allclose(actor_loss_first_critic(lm, unweighted), got)  # the weights count
 
 
+def test_ddpg_terms_on_standing_modules_equal_torchrls_loss_value_and_loss_actor(env, transitions):
+    """DDPG's terms, its four network calls on standing modules (``buv.algorithms.standing``), are
+    ``DDPGLoss.loss_value`` / ``loss_actor`` bit for bit (values, gradients, |delta|), with
+    priority weights and n-step discounts in the batch, after updates have moved the networks and
+    their targets, and after ``load_state_dict`` into a learner whose standing modules already
+    existed; the loss's state dict gains nothing."""
+    from buv.algorithms.base import STEPS_KEY
+    from buv.algorithms.registry.ddpg import compute_terms, standing_nets
+
+    gen = torch.Generator().manual_seed(4)
+    batch = transitions[:32].clone()
+    batch["priority_weight"] = torch.rand(32, generator=gen) + 0.5
+    batch[STEPS_KEY] = torch.randint(1, 4, (32, 1), generator=gen)
+    every = TargetUpdateConfig(kind="periodic", fa=1, fq=1)  # the targets move on every update
+    src = _learner("ddpg", env, seed=1, target=every)
+    for _ in range(3):
+        src.update(transitions[torch.randint(len(transitions), (32,), generator=gen)])
+    dst = _learner("ddpg", env, seed=2, target=every)
+    keys = set(dst.loss_module.state_dict())
+    dst.update(batch.clone())  # makes its standing modules, then the state below replaces theirs
+    dst.load_state_dict(src.state_dict())
+    assert set(dst.loss_module.state_dict()) == keys
+
+    for learner in (src, dst):
+        lm = learner.loss_module
+        params = [*lm.actor_network_params.values(True, True),
+                  *lm.value_network_params.values(True, True)]
+
+        def value_and_grads(loss, params=params):
+            return loss.detach(), torch.autograd.grad(loss, params, allow_unused=True)
+
+        ref_critic, meta = lm.loss_value(batch.clone())
+        ref_actor = lm.loss_actor(batch.clone())[0]
+        terms = compute_terms(lm, batch.clone(), update_actor=True)
+        for got, ref in ((terms.losses["critic"], ref_critic), (terms.losses["actor"], ref_actor)):
+            (v, g), (rv, rg) = value_and_grads(got), value_and_grads(ref)
+            assert torch.equal(v, rv)
+            for a, b in zip(g, rg, strict=True):
+                assert (a is None and b is None) or torch.equal(a, b)
+        assert torch.equal(terms.td_error, (meta["pred_value"] - meta["target_value"]).abs())
+        nets = standing_nets(lm)
+        assert all(a is b for a, b in zip(nets.critic.parameters(),
+                                          lm.value_network_params.values(True, True), strict=True))
+    assert not torch.equal(src.loss_module.target_actor_network_params["module", "0", "weight"],
+                           src.loss_module.actor_network_params["module", "0", "weight"])
+
+
+def test_a_standing_module_refuses_a_parameter_set_that_does_not_fit(env):
+    from buv.algorithms.standing import standing
+
+    lm = _learner("ddpg", env).loss_module
+    with pytest.raises(KeyError, match="lacks"):
+        standing(lm.value_network, lm.value_network_params.exclude(("module", "state_embed")))
+    with pytest.raises(KeyError, match="not in the module"):
+        standing(lm.value_network, lm.actor_network_params)
+
+
 @pytest.mark.parametrize("algo", ENTROPY_ALGOS)
 def test_entropy_algorithms_tune_alpha_unless_fixed(algo, env, transitions):
     batch = transitions[:32].clone()

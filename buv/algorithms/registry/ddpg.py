@@ -1,13 +1,17 @@
 """DDPG, the paper's algorithm (Algorithm 1): a deterministic actor, one critic, target copies of
 both (eq. 19), over TorchRL's ``DDPGLoss``.
 
-Why ``loss_value`` / ``loss_actor`` rather than ``loss(batch)``: eq. 16's priorities are
-``|delta|``, whereas TorchRL's DDPG writes ``delta^2``; the adapter reads ``delta`` from the value
-loss's metadata.
+The terms are ``DDPGLoss.loss_value`` and ``loss_actor`` (its parts: the value estimator, the
+priority weights, the distance and the reduction are the loss's own), with each of the four network
+calls made on a standing module (``buv.algorithms.standing``) instead of inside a
+``params.to_module`` block: the same tensors and the same arithmetic, without the two swaps per call
+(``tests/test_learner.py`` checks the values and gradients against ``loss_value`` and
+``loss_actor``). ``|delta|`` is eq. 16's priority (TorchRL's DDPG writes ``delta^2``).
 """
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -40,14 +44,67 @@ def build_loss(cfg: DDPGConfig, actor, critic, action_spec) -> DDPGLoss:
                     delay_value=True)
 
 
+@dataclass(frozen=True)
+class StandingNets:
+    """The four parameter sets ``DDPGLoss`` swaps into its modules, as standing modules."""
+
+    actor: object  # mu, trained by the actor's term
+    critic: object  # Q, trained by the critic's term
+    detached_critic: object  # Q on detached parameters: the actor's term moves the actor only
+    target_actor: object  # mu' (eq. 14's a_{t+1})
+    target_critic: object  # Q'
+
+
+_NETS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # loss -> its StandingNets
+
+
+def standing_nets(loss: DDPGLoss) -> StandingNets:
+    """``loss``'s standing modules, made at its first update (after the target updater exists)."""
+    nets = _NETS.get(loss)
+    if nets is None:
+        from buv.algorithms.standing import standing
+
+        actor, value = loss.actor_network, loss.value_network
+        nets = _NETS[loss] = StandingNets(
+            standing(actor, loss.actor_network_params),
+            standing(value, loss.value_network_params),
+            standing(value, loss._cached_detached_value_params),
+            standing(actor, loss.target_actor_network_params),
+            standing(value, loss.target_value_network_params))
+    return nets
+
+
+def critic_term(loss: DDPGLoss, batch, nets: StandingNets):
+    """``loss.loss_value(batch)``'s loss, with its prediction and TD target."""
+    from torchrl.envs.utils import step_mdp
+    from torchrl.objectives.utils import distance_loss
+
+    key = loss.tensor_keys.state_action_value
+    pred = nets.critic(batch.select(*loss.value_network.in_keys, strict=False).detach())
+    pred = pred.get(key).squeeze(-1)
+    next_value = nets.target_critic(nets.target_actor(step_mdp(batch, keep_other=False))).get(key)
+    target = loss.value_estimator.value_estimate(batch, next_value=next_value).squeeze(-1)
+    value = distance_loss(pred, target, loss_function=loss.loss_function)
+    weights = loss._maybe_get_priority_weight(batch)
+    return loss._reduce_loss(value, tensordict=batch, weights=weights), pred, target
+
+
+def actor_term(loss: DDPGLoss, batch, nets: StandingNets):
+    """``loss.loss_actor(batch)[0]``: ``-Q(s, mu(s))`` on the detached critic."""
+    td = batch.select(*loss.actor_in_keys, *loss.value_exclusive_keys, strict=False).detach()
+    q = nets.detached_critic(nets.actor(td)).get(loss.tensor_keys.state_action_value)
+    weights = loss._maybe_get_priority_weight(batch)
+    return loss._reduce_loss(-q.squeeze(-1), tensordict=batch, weights=weights)
+
+
 def compute_terms(loss: DDPGLoss, batch, update_actor: bool) -> LossTerms:
-    critic, meta = loss.loss_value(batch)
+    nets = standing_nets(loss)
+    critic, pred, target = critic_term(loss, batch, nets)
     losses = {CRITIC: critic}
     if update_actor:
-        losses[ACTOR] = loss.loss_actor(batch)[0]
-    pred = meta["pred_value"]
+        losses[ACTOR] = actor_term(loss, batch, nets)
     return LossTerms(losses=losses, q_mean=pred.mean().detach(),
-                     td_error=(pred - meta["target_value"]).abs().detach())
+                     td_error=(pred - target).abs().detach())
 
 
 def optimizer_groups(cfg: DDPGConfig, loss: DDPGLoss) -> dict[str, OptimizerGroup]:

@@ -1,0 +1,52 @@
+"""A TorchRL loss's parameter sets as standing modules: calls without the parameter swap.
+
+TorchRL's losses keep each network's parameters apart from its module (``actor_network_params``,
+the target copies, a detached copy) and put a set into the module around every call:
+``with params.to_module(module): module(td)``. Entering and leaving that block walks every
+submodule twice, which on the Fig. 4 networks costs about as much as a layer's arithmetic; DDPG's
+loss does it four times per update (docs/performance.md, "TorchRL's losses against their floors").
+
+``standing(module, params)`` is a copy of ``module`` that holds ``params``' tensors themselves
+(the same tensor objects, not copies): calling it computes what the ``with`` block computes, with
+nothing swapped. Because the tensors are shared, everything that changes the set in place reaches
+the copy: the optimizers' steps, the target updates (``lerp_``) and ``load_state_dict`` (which
+copies into the existing tensors). The copy is not a submodule of the loss, so it adds nothing
+to the loss's parameters or state dict.
+"""
+
+from __future__ import annotations
+
+import copy
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from tensordict import TensorDictBase
+    from torch import nn
+
+
+def standing(module: nn.Module, params: TensorDictBase) -> nn.Module:
+    """A copy of ``module`` whose every parameter and buffer is the tensor of ``params`` at the
+    same key (``TensorDict.from_module``'s layout: one nested key per submodule). Raises if the
+    two do not match key for key, so a copy never silently keeps a tensor of its own."""
+    out = copy.deepcopy(module)
+    own = {name for name, _ in out.named_parameters()} | {name for name, _ in out.named_buffers()}
+    given = set()
+    for key, tensor in params.items(include_nested=True, leaves_only=True):
+        *path, name = key if isinstance(key, tuple) else (key,)
+        try:
+            sub = out.get_submodule(".".join(path))
+        except AttributeError:
+            sub = None
+        slots = sub._parameters if sub is not None and name in sub._parameters else \
+            getattr(sub, "_buffers", {})
+        if name not in slots:
+            raise KeyError(f"{'.'.join((*path, name))} is in the parameter set but not in the "
+                           f"module")
+        slots[name] = tensor  # the tensor itself, as to_module's swap puts it there
+        given.add(".".join((*path, name)))
+    if given != own:
+        raise KeyError(f"the parameter set lacks {sorted(own - given)} of the module")
+    return out
+
+
+__all__ = ["standing"]
