@@ -173,6 +173,41 @@ def test_ddpg_terms_on_standing_modules_equal_torchrls_loss_value_and_loss_actor
                            src.loss_module.actor_network_params["module", "0", "weight"])
 
 
+def test_td3_critic_term_with_standing_actors_equals_torchrls_value_loss(env, transitions):
+    """TD3's critic term (its actor and target actor as standing modules) is
+    ``TD3Loss.value_loss`` bit for bit: the loss, its gradient, the predictions and the target,
+    the smoothing noise drawn from the same place of the generator; after updates and after
+    ``load_state_dict`` into a learner whose standing actors already existed."""
+    from buv.algorithms.base import STEPS_KEY
+    from buv.algorithms.registry.td3 import critic_term
+
+    gen = torch.Generator().manual_seed(5)
+    batch = transitions[:32].clone()
+    batch["priority_weight"] = torch.rand(32, generator=gen) + 0.5
+    batch[STEPS_KEY] = torch.randint(1, 4, (32, 1), generator=gen)
+    every = TargetUpdateConfig(kind="periodic", fa=1, fq=1)
+    src = _learner("td3", env, seed=1, target=every)
+    for _ in range(4):
+        src.update(transitions[torch.randint(len(transitions), (32,), generator=gen)])
+    dst = _learner("td3", env, seed=2, target=every)
+    dst.update(batch.clone())
+    dst.load_state_dict(src.state_dict())
+    for learner in (src, dst):
+        lm = learner.loss_module
+        params = list(lm.qvalue_network_params.values(True, True))
+        torch.manual_seed(9)
+        ref, meta = lm.value_loss(batch.clone())
+        after_ref = torch.rand(3)
+        torch.manual_seed(9)
+        got, pred, target = critic_term(lm, batch.clone())
+        assert torch.equal(torch.rand(3), after_ref)  # the same draws, in the same place
+        assert torch.equal(got, ref)
+        assert torch.equal(pred, meta["pred_value"]) and torch.equal(target, meta["target_value"])
+        for a, b in zip(torch.autograd.grad(got, params), torch.autograd.grad(ref, params),
+                        strict=True):
+            assert torch.equal(a, b)
+
+
 def test_a_standing_module_refuses_a_parameter_set_that_does_not_fit(env):
     from buv.algorithms.standing import standing
 

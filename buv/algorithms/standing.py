@@ -17,11 +17,17 @@ to the loss's parameters or state dict.
 from __future__ import annotations
 
 import copy
-from typing import TYPE_CHECKING
+import weakref
+from collections.abc import Callable
+from typing import TYPE_CHECKING, TypeVar
 
 if TYPE_CHECKING:
     from tensordict import TensorDictBase
     from torch import nn
+    from torchrl.objectives import LossModule
+
+T = TypeVar("T")
+_MADE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # loss -> {make: its result}
 
 
 def standing(module: nn.Module, params: TensorDictBase) -> nn.Module:
@@ -49,4 +55,13 @@ def standing(module: nn.Module, params: TensorDictBase) -> nn.Module:
     return out
 
 
-__all__ = ["standing"]
+def made_once(loss: LossModule, make: Callable[[LossModule], T]) -> T:
+    """``make(loss)`` (a loss's standing modules), made at the first call for that loss -- its first
+    update, after the target updater exists -- and kept while the loss lives."""
+    made = _MADE.setdefault(loss, {})
+    if make not in made:
+        made[make] = make(loss)
+    return made[make]
+
+
+__all__ = ["made_once", "standing"]

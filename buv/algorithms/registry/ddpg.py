@@ -11,7 +11,6 @@ calls made on a standing module (``buv.algorithms.standing``) instead of inside 
 
 from __future__ import annotations
 
-import weakref
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -55,23 +54,22 @@ class StandingNets:
     target_critic: object  # Q'
 
 
-_NETS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # loss -> its StandingNets
+def _make_nets(loss: DDPGLoss) -> StandingNets:
+    from buv.algorithms.standing import standing
+
+    actor, value = loss.actor_network, loss.value_network
+    return StandingNets(standing(actor, loss.actor_network_params),
+                        standing(value, loss.value_network_params),
+                        standing(value, loss._cached_detached_value_params),
+                        standing(actor, loss.target_actor_network_params),
+                        standing(value, loss.target_value_network_params))
 
 
 def standing_nets(loss: DDPGLoss) -> StandingNets:
-    """``loss``'s standing modules, made at its first update (after the target updater exists)."""
-    nets = _NETS.get(loss)
-    if nets is None:
-        from buv.algorithms.standing import standing
+    """``loss``'s standing modules, made once (``buv.algorithms.standing.made_once``)."""
+    from buv.algorithms.standing import made_once
 
-        actor, value = loss.actor_network, loss.value_network
-        nets = _NETS[loss] = StandingNets(
-            standing(actor, loss.actor_network_params),
-            standing(value, loss.value_network_params),
-            standing(value, loss._cached_detached_value_params),
-            standing(actor, loss.target_actor_network_params),
-            standing(value, loss.target_value_network_params))
-    return nets
+    return made_once(loss, _make_nets)
 
 
 def critic_term(loss: DDPGLoss, batch, nets: StandingNets):
