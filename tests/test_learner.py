@@ -126,27 +126,36 @@ def test_td3_actor_term_on_the_first_critic_alone_equals_torchrls_actor_loss(env
     assert not torch.allclose(actor_loss_first_critic(lm, unweighted), got)  # the weights count
 
 
+def _weighted_batch_and_moved_learners(algo, env, transitions, seed, updates):
+    """A batch of 32 with priority weights and n-step counts, and two learners whose networks and
+    targets (moved on every update) have left their start: one after ``updates`` updates, one
+    that updated once (so its standing modules exist) and then loaded the first's state."""
+    from buv.algorithms.base import STEPS_KEY
+
+    gen = torch.Generator().manual_seed(seed)
+    batch = transitions[:32].clone()
+    batch["priority_weight"] = torch.rand(32, generator=gen) + 0.5
+    batch[STEPS_KEY] = torch.randint(1, 4, (32, 1), generator=gen)
+    every = TargetUpdateConfig(kind="periodic", fa=1, fq=1)
+    src = _learner(algo, env, seed=1, target=every)
+    for _ in range(updates):
+        src.update(transitions[torch.randint(len(transitions), (32,), generator=gen)])
+    dst = _learner(algo, env, seed=2, target=every)
+    dst.update(batch.clone())
+    dst.load_state_dict(src.state_dict())
+    return batch, (src, dst)
+
+
 def test_ddpg_terms_on_standing_modules_equal_torchrls_loss_value_and_loss_actor(env, transitions):
     """DDPG's terms, its four network calls on standing modules (``buv.algorithms.standing``), are
     ``DDPGLoss.loss_value`` / ``loss_actor`` bit for bit (values, gradients, |delta|), with
     priority weights and n-step discounts in the batch, after updates have moved the networks and
     their targets, and after ``load_state_dict`` into a learner whose standing modules already
     existed; the loss's state dict gains nothing."""
-    from buv.algorithms.base import STEPS_KEY
     from buv.algorithms.registry.ddpg import compute_terms, standing_nets
 
-    gen = torch.Generator().manual_seed(4)
-    batch = transitions[:32].clone()
-    batch["priority_weight"] = torch.rand(32, generator=gen) + 0.5
-    batch[STEPS_KEY] = torch.randint(1, 4, (32, 1), generator=gen)
-    every = TargetUpdateConfig(kind="periodic", fa=1, fq=1)  # the targets move on every update
-    src = _learner("ddpg", env, seed=1, target=every)
-    for _ in range(3):
-        src.update(transitions[torch.randint(len(transitions), (32,), generator=gen)])
-    dst = _learner("ddpg", env, seed=2, target=every)
-    keys = set(dst.loss_module.state_dict())
-    dst.update(batch.clone())  # makes its standing modules, then the state below replaces theirs
-    dst.load_state_dict(src.state_dict())
+    keys = set(_learner("ddpg", env).loss_module.state_dict())
+    batch, (src, dst) = _weighted_batch_and_moved_learners("ddpg", env, transitions, 4, updates=3)
     assert set(dst.loss_module.state_dict()) == keys
 
     for learner in (src, dst):
@@ -178,21 +187,10 @@ def test_td3_critic_term_with_standing_actors_equals_torchrls_value_loss(env, tr
     ``TD3Loss.value_loss`` bit for bit: the loss, its gradient, the predictions and the target,
     the smoothing noise drawn from the same place of the generator; after updates and after
     ``load_state_dict`` into a learner whose standing actors already existed."""
-    from buv.algorithms.base import STEPS_KEY
     from buv.algorithms.registry.td3 import critic_term
 
-    gen = torch.Generator().manual_seed(5)
-    batch = transitions[:32].clone()
-    batch["priority_weight"] = torch.rand(32, generator=gen) + 0.5
-    batch[STEPS_KEY] = torch.randint(1, 4, (32, 1), generator=gen)
-    every = TargetUpdateConfig(kind="periodic", fa=1, fq=1)
-    src = _learner("td3", env, seed=1, target=every)
-    for _ in range(4):
-        src.update(transitions[torch.randint(len(transitions), (32,), generator=gen)])
-    dst = _learner("td3", env, seed=2, target=every)
-    dst.update(batch.clone())
-    dst.load_state_dict(src.state_dict())
-    for learner in (src, dst):
+    batch, learners = _weighted_batch_and_moved_learners("td3", env, transitions, 5, updates=4)
+    for learner in learners:
         lm = learner.loss_module
         params = list(lm.qvalue_network_params.values(True, True))
         torch.manual_seed(9)

@@ -34,22 +34,20 @@ def standing(module: nn.Module, params: TensorDictBase) -> nn.Module:
     """A copy of ``module`` whose every parameter and buffer is the tensor of ``params`` at the
     same key (``TensorDict.from_module``'s layout: one nested key per submodule). Raises if the
     two do not match key for key, so a copy never silently keeps a tensor of its own."""
+    # Not ``params.to_module(out, return_swap=False)``: that wraps each tensor in a new trainable
+    # Parameter over the same storage, so a target copy would build a graph and keep its own
+    # objects. Here each slot gets the set's tensor object, as to_module's swap puts it there.
     out = copy.deepcopy(module)
     own = {name for name, _ in out.named_parameters()} | {name for name, _ in out.named_buffers()}
     given = set()
     for key, tensor in params.items(include_nested=True, leaves_only=True):
         *path, name = key if isinstance(key, tuple) else (key,)
-        try:
-            sub = out.get_submodule(".".join(path))
-        except AttributeError:
-            sub = None
-        slots = sub._parameters if sub is not None and name in sub._parameters else \
-            getattr(sub, "_buffers", {})
-        if name not in slots:
-            raise KeyError(f"{'.'.join((*path, name))} is in the parameter set but not in the "
-                           f"module")
-        slots[name] = tensor  # the tensor itself, as to_module's swap puts it there
-        given.add(".".join((*path, name)))
+        dotted = ".".join((*path, name))
+        if dotted not in own:
+            raise KeyError(f"{dotted} is in the parameter set but not in the module")
+        sub = out.get_submodule(".".join(path))
+        (sub._parameters if name in sub._parameters else sub._buffers)[name] = tensor
+        given.add(dotted)
     if given != own:
         raise KeyError(f"the parameter set lacks {sorted(own - given)} of the module")
     return out
