@@ -206,6 +206,65 @@ def test_td3_critic_term_with_standing_actors_equals_torchrls_value_loss(env, tr
             assert torch.equal(a, b)
 
 
+def test_sac_terms_equal_torchrls_forward(env, transitions):
+    """SAC's terms (the actor's draws on a standing network without a distribution object, the
+    critics by their ensemble forward on tensors) are ``SACLoss.forward``'s bit for bit: the
+    three losses, their gradients, |delta|, the temperature and entropy, the generator at the
+    same place afterwards; after updates and after ``load_state_dict`` into a learner whose
+    standing network already existed."""
+    from buv.algorithms.base import entropy_terms
+    from buv.algorithms.registry.sac import compute_terms, lean_calls
+    from buv.algorithms.standing import made_once
+
+    batch, learners = _weighted_batch_and_moved_learners("sac", env, transitions, 6, updates=4)
+    for learner in learners:
+        lm = learner.loss_module
+        assert made_once(lm, lean_calls) is not None
+        params = [*lm.actor_network_params.values(True, True),
+                  *lm.qvalue_network_params.values(True, True), lm.log_alpha]
+        torch.manual_seed(11)
+        ref_batch = batch.clone()
+        ref = entropy_terms(lm, ref_batch)
+        after_ref = torch.rand(3)
+        torch.manual_seed(11)
+        got = compute_terms(lm, batch.clone())
+        assert torch.equal(torch.rand(3), after_ref)  # the same draws, in the same place
+        assert torch.equal(got.td_error, ref.td_error)
+        assert all(torch.equal(got.extra[k], ref.extra[k]) for k in ("alpha", "entropy"))
+        assert set(got.losses) == set(ref.losses) == {"critic", "actor", "alpha"}
+        for term, loss in got.losses.items():
+            assert torch.equal(loss, ref.losses[term]), term
+            for a, b in zip(torch.autograd.grad(loss, params, allow_unused=True, retain_graph=True),
+                            torch.autograd.grad(ref.losses[term], params, allow_unused=True,
+                                                retain_graph=True), strict=True):
+                assert (a is None and b is None) or torch.equal(a, b), term
+    unweighted = batch.exclude("priority_weight")
+    torch.manual_seed(11)
+    assert not torch.equal(compute_terms(lm, unweighted).losses["critic"], got.losses["critic"])
+
+
+def test_sac_keeps_torchrls_forward_for_an_actor_its_draw_does_not_stand_for(env, transitions):
+    """An actor whose TanhNormal is not ``buv.models``' (here ``tanh_loc=True``) is drawn from by
+    ``SACLoss.forward`` itself: the lean draw would compute another distribution."""
+    from torchrl.modules import ProbabilisticActor, TanhNormal
+
+    from buv.algorithms.registry.sac import lean_calls
+    from buv.algorithms.standing import made_once
+    from buv.algorithms.tanh_normal import distribution_network
+
+    entry = get_algorithm("sac")
+    own = entry.make_actor(action_spec=env.action_spec)
+    assert distribution_network(own) is own.module[0].module
+    other = ProbabilisticActor(own.module[0], in_keys=["loc", "scale"], out_keys=["action"],
+                               spec=own.spec["action"], distribution_class=TanhNormal,
+                               distribution_kwargs={"low": -1.0, "high": 1.0, "tanh_loc": True})
+    assert distribution_network(other) is None
+    learner = Learner(entry.config(), TargetUpdateConfig(), other, entry.make_critic(),
+                      env.action_spec)
+    learner.update(transitions[:32].clone())
+    assert made_once(learner.loss_module, lean_calls) is None
+
+
 def test_a_standing_module_refuses_a_parameter_set_that_does_not_fit(env):
     from buv.algorithms.standing import standing
 

@@ -34,15 +34,24 @@ CALLERS = {"_vmap_qvalue_network00": 2,  # TD3, REDQ: a [E, B] tensordict
 def batch_critic_calls(loss: LossModule) -> None:
     """Replaces ``loss``'s vmapped critic callers by calls of the critic's ``ensemble_forward``,
     where the critic has one (else the loss is untouched)."""
-    critic = getattr(loss, "qvalue_network", None)
-    net = getattr(critic, "module", None)
-    if net is None or not getattr(net, "supports_ensemble_forward", False):
+    forward = ensemble_forward_of(loss)
+    if forward is None:
         return
+    critic = loss.qvalue_network
     for name, batch_dims in CALLERS.items():
         vmapped = getattr(loss, name, None)
         if vmapped is not None:
-            setattr(loss, name, _caller(net.ensemble_forward, critic.in_keys, critic.out_keys[0],
-                                        batch_dims, vmapped))
+            setattr(loss, name, _caller(forward, critic.in_keys, critic.out_keys[0], batch_dims,
+                                        vmapped))
+
+
+def ensemble_forward_of(loss: LossModule) -> Callable | None:
+    """The ensemble forward of ``loss``'s critic network, ``(params["module"], *in_keys' tensors)
+    -> [E, B, 1]``, where the critic has one that applies; else None."""
+    net = getattr(getattr(loss, "qvalue_network", None), "module", None)
+    if net is None or not getattr(net, "supports_ensemble_forward", False):
+        return None
+    return net.ensemble_forward
 
 
 def _caller(forward: Callable, in_keys, out_key, batch_dims: int, vmapped: Callable) -> Callable:
@@ -59,4 +68,4 @@ def _caller(forward: Callable, in_keys, out_key, batch_dims: int, vmapped: Calla
     return call
 
 
-__all__ = ["CALLERS", "batch_critic_calls"]
+__all__ = ["CALLERS", "batch_critic_calls", "ensemble_forward_of"]
