@@ -243,6 +243,72 @@ def test_sac_terms_equal_torchrls_forward(env, transitions):
     assert not torch.equal(compute_terms(lm, unweighted).losses["critic"], got.losses["critic"])
 
 
+def test_redq_terms_equal_torchrls_forward(env, transitions):
+    """REDQ's terms (the actor under its stacked online and target parameters by
+    ``stacked_forward`` and the lean draw, the 22 critic evaluations by the ensemble forward on
+    tensors) are ``REDQLoss.forward``'s bit for bit: the three losses, their gradients, |delta|
+    (from forward's delta^2), the temperature and entropy, the subset and the draws in the same
+    place of the generator; after updates and after ``load_state_dict``."""
+    from buv.algorithms.registry.redq import compute_terms, lean_calls
+    from buv.algorithms.standing import made_once
+
+    batch, learners = _weighted_batch_and_moved_learners("redq", env, transitions, 7, updates=3)
+    for learner in learners:
+        lm = learner.loss_module
+        assert made_once(lm, lean_calls) is not None
+        params = [*lm.actor_network_params.values(True, True),
+                  *lm.qvalue_network_params.values(True, True), lm.log_alpha]
+        torch.manual_seed(12)
+        ref_batch = batch.clone()
+        ref = lm(ref_batch)
+        after_ref = torch.rand(3)
+        torch.manual_seed(12)
+        got = compute_terms(lm, batch.clone(), update_actor=True)
+        assert torch.equal(torch.rand(3), after_ref)
+        assert torch.equal(got.td_error, ref_batch["td_error"].sqrt())
+        assert torch.equal(got.extra["alpha"], ref["alpha"])
+        assert torch.equal(got.extra["entropy"], ref["entropy"])
+        for term, key in (("critic", "loss_qvalue"), ("actor", "loss_actor"),
+                          ("alpha", "loss_alpha")):
+            assert torch.equal(got.losses[term], ref[key]), term
+            for a, b in zip(torch.autograd.grad(got.losses[term], params, allow_unused=True,
+                                                retain_graph=True),
+                            torch.autograd.grad(ref[key], params, allow_unused=True,
+                                                retain_graph=True), strict=True):
+                assert (a is None and b is None) or torch.equal(a, b), term
+
+
+def test_stacked_forward_is_vmap_of_the_network_bit_for_bit():
+    """``stacked_forward`` of the SAC actor's network under stacked parameter sets equals
+    ``torch.vmap`` of its functional call, values and gradients; a module with state it has no
+    rule for is refused by name."""
+    from tensordict import TensorDict
+
+    from buv.algorithms.tanh_normal import distribution_network
+    from buv.models.networks import stacked_forward
+
+    torch.manual_seed(3)
+    net = distribution_network(get_algorithm("sac").make_actor())
+    params = TensorDict.from_modules(net, net).apply(lambda t: t + 0.01 * torch.randn_like(t))
+    params = params.apply(lambda t: t.detach().requires_grad_())
+    x = torch.randn(2, 16, 6)
+
+    def one(p, xi):
+        with p.to_module(net):
+            return net(xi)
+
+    ref = torch.vmap(one, (0, 0))(params, x)
+    got = stacked_forward(net, params, x)
+    leaves = list(params.values(True, True))
+    for r, g in zip(ref, got, strict=True):
+        assert torch.equal(r, g)
+        for a, b in zip(torch.autograd.grad(r.sum(), leaves, retain_graph=True),
+                        torch.autograd.grad(g.sum(), leaves, retain_graph=True), strict=True):
+            assert torch.equal(a, b)
+    with pytest.raises(ValueError, match="BatchNorm1d"):
+        stacked_forward(torch.nn.BatchNorm1d(6), params, x)
+
+
 def test_sac_keeps_torchrls_forward_for_an_actor_its_draw_does_not_stand_for(env, transitions):
     """An actor whose TanhNormal is not ``buv.models``' (here ``tanh_loc=True``) is drawn from by
     ``SACLoss.forward`` itself: the lean draw would compute another distribution."""

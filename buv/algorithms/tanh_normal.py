@@ -53,7 +53,12 @@ def distribution_network(actor: nn.Module) -> nn.Module | None:
 
 def draw(net: nn.Module, observation: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """``TanhNormal(*net(observation), low=-1, high=1).rsample_and_log_prob()``: the action
-    [B, A] and its log-probability [B] (summed over the action's dims).
+    [..., A] and its log-probability [...] (summed over the action's dims)."""
+    return draw_from(*net(observation))
+
+
+def draw_from(loc: torch.Tensor, scale: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """``TanhNormal(loc, scale, low=-1, high=1).rsample_and_log_prob()``.
 
     Each line is the operation the distribution runs, in its order: ``Normal.rsample`` (one
     standard normal draw of the sample's shape), TorchRL's ``SafeTanhTransform`` (its
@@ -64,7 +69,6 @@ def draw(net: nn.Module, observation: torch.Tensor) -> tuple[torch.Tensor, torch
     from torch.nn.functional import softplus
     from torchrl.modules.distributions.utils import safetanh_noeps
 
-    loc, scale = net(observation)
     eps = torch.empty(loc.shape, dtype=loc.dtype, device=loc.device).normal_()
     preimage = loc + eps * scale
     action = safetanh_noeps(preimage)
@@ -77,4 +81,4 @@ _LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))  # the constants as torch.distr
 _LOG2 = math.log(2.0)
 
 
-__all__ = ["distribution_network", "draw"]
+__all__ = ["distribution_network", "draw", "draw_from"]

@@ -6,10 +6,20 @@ REDQ's point is a high update-to-data ratio (the paper's G = 20), which is ``col
 here, not an algorithm knob. ``REDQLoss`` writes ``delta^2`` (max over the ensemble) to
 ``td_error``; the adapter turns it into eq. 16's ``|delta|``. The random subset is drawn from
 torch's global generator, which ``python -m buv.train`` seeds from the run's seed.
+
+The terms are ``REDQLoss.forward``'s, computed by ``compute_terms`` in its order with the loss's
+own parameter sets, subset draw, parameter concatenation, value estimator, distance, temperature,
+weights and reductions. Its two vmapped calls are made as batched forwards on tensors: the actor
+under its stacked online and target parameters (``buv.models.stacked_forward``, the arithmetic
+vmap runs) with the draw of ``buv.algorithms.tanh_normal``, and the 22 critic evaluations by the
+ensemble's forward without the tensordicts around it. Values, gradients, ``|delta|`` and the
+generator's position are ``forward``'s bit for bit (``tests/test_learner.py``); an actor or critic
+those do not stand for keeps ``REDQLoss.forward`` itself.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -22,9 +32,11 @@ from buv.algorithms.base import (
     entropy_groups,
     entropy_loss_kwargs,
 )
+from buv.algorithms.standing import made_once
 from buv.validation import integer, join, number, positive
 
 if TYPE_CHECKING:
+    from torch import nn
     from torchrl.objectives import REDQLoss
 
 
@@ -55,12 +67,83 @@ def build_loss(cfg: REDQConfig, actor, critic, action_spec) -> REDQLoss:
     return loss  # loads the state_dict of a trained one
 
 
+@dataclass(frozen=True)
+class LeanCalls:
+    """What ``compute_terms`` calls: the actor's ``observation -> (loc, scale)`` network and the key
+    of its parameters in the loss's actor parameter sets, the critics' ensemble forward, and the
+    observation's key."""
+
+    actor: nn.Module
+    actor_key: tuple[str, ...]
+    critics: Callable
+    observation: str
+
+
+def lean_calls(loss: REDQLoss) -> LeanCalls | None:
+    """The calls of ``compute_terms`` for ``loss``, or None where they do not stand for the
+    loss's own (then ``compute_terms`` is ``REDQLoss.forward``)."""
+    from buv.algorithms.ensemble import ensemble_forward_of
+    from buv.algorithms.tanh_normal import distribution_network
+
+    critics = ensemble_forward_of(loss)
+    net = distribution_network(loss.actor_network)
+    if net is None or critics is None or loss.gSDE:
+        return None
+    (observation,) = loss.actor_network.module[0].in_keys
+    if list(loss.qvalue_network.in_keys) != [observation, loss.tensor_keys.action]:
+        return None
+    name = next(n for n, m in loss.actor_network.named_modules() if m is net)
+    return LeanCalls(net, tuple(name.split(".")), critics, observation)
+
+
 def compute_terms(loss: REDQLoss, batch, update_actor: bool) -> LossTerms:
-    out = loss(batch)  # writes delta^2, max over the ensemble, to batch["td_error"]
-    return LossTerms(losses={CRITIC: out["loss_qvalue"], ACTOR: out["loss_actor"],
-                             "alpha": out["loss_alpha"]},
-                     td_error=batch.get("td_error").detach().sqrt(),
-                     extra={"alpha": out["alpha"].detach(), "entropy": out["entropy"].detach()})
+    """``REDQLoss.forward(batch)``'s terms (every term every update)."""
+    calls = made_once(loss, lean_calls)
+    if calls is None:
+        out = loss(batch)  # writes delta^2, max over the ensemble, to batch["td_error"]
+        return LossTerms(losses={CRITIC: out["loss_qvalue"], ACTOR: out["loss_actor"],
+                                 "alpha": out["loss_alpha"]},
+                         td_error=batch.get("td_error").detach().sqrt(),
+                         extra={"alpha": out["alpha"].detach(),
+                                "entropy": out["entropy"].detach()})
+    import torch
+    from torchrl.objectives.utils import distance_loss
+
+    from buv.algorithms.tanh_normal import draw_from
+    from buv.models.networks import stacked_forward
+
+    n, m = loss.num_qvalue_nets, loss.sub_sample_len
+    subset = torch.randperm(n)[:m].sort()[0]
+    selected = loss.target_qvalue_network_params[subset]
+    # the actor on the state (online parameters) and on the next state (target parameters)
+    params = torch.stack([loss.actor_network_params.get(calls.actor_key),
+                          loss.target_actor_network_params.get(calls.actor_key)], 0)
+    obs, next_obs = batch.get(calls.observation), batch.get(("next", calls.observation))
+    sample, log_prob = draw_from(*stacked_forward(calls.actor, params, torch.stack([obs, next_obs])))
+    # the critics: the detached ensemble on pi(s), the subset's targets on pi(s'), the ensemble
+    # on (s, a), in one call over the parameter sets concatenated in that order
+    action = batch.get(loss.tensor_keys.action)
+    q = calls.critics(
+        loss._qvalue_params_cat(selected).get("module"),
+        torch.cat([obs.expand(n, *obs.shape), next_obs.expand(m, *next_obs.shape),
+                   obs.expand(n, *obs.shape)]),
+        torch.cat([sample[0].expand(n, *action.shape), sample[1].expand(m, *action.shape),
+                   action.expand(n, *action.shape)])).squeeze(-1)
+    q_actor, q_next, pred = q.split([n, m, n], dim=0)
+    log_prob_actor, log_prob_next = log_prob.unbind(0)
+    loss_actor = -(q_actor - loss.alpha * log_prob_actor)
+    next_value = (q_next - loss.alpha * log_prob_next).min(0)[0]
+    target = loss.value_estimator.value_estimate(
+        batch, next_value=next_value.unsqueeze(-1)).squeeze(-1)
+    loss_critic = distance_loss(pred, target.expand_as(pred), loss_function=loss.loss_function)
+    loss_alpha = loss._loss_alpha(log_prob)
+    as_loss = batch.unsqueeze(0)  # forward reduces over the batch with a leading ensemble dim
+    weights = loss._maybe_get_priority_weight(as_loss)
+    losses = {name: loss._reduce_loss(value, as_loss, weights=weights) for name, value in
+              ((CRITIC, loss_critic), (ACTOR, loss_actor), ("alpha", loss_alpha))}
+    delta2 = (pred - target).pow(2).detach().max(0)[0]  # what forward writes to td_error
+    return LossTerms(losses=losses, td_error=delta2.sqrt(),
+                     extra={"alpha": loss.alpha.detach(), "entropy": -log_prob.detach().mean()})
 
 
 ALGORITHM = Algorithm("redq", REDQConfig, build_loss, compute_terms, entropy_groups,
