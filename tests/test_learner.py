@@ -1,6 +1,8 @@
 """The Learner: one gradient step per call for every registered algorithm, priorities, delays,
 optimizer groups, determinism."""
 
+import importlib
+
 import pytest
 import torch
 from tensordict import TensorDict
@@ -206,76 +208,46 @@ def test_td3_critic_term_with_standing_actors_equals_torchrls_value_loss(env, tr
             assert torch.equal(a, b)
 
 
-def test_sac_terms_equal_torchrls_forward(env, transitions):
-    """SAC's terms (the actor's draws on a standing network without a distribution object, the
-    critics by their ensemble forward on tensors) are ``SACLoss.forward``'s bit for bit: the
-    three losses, their gradients, |delta|, the temperature and entropy, the generator at the
-    same place afterwards; after updates and after ``load_state_dict`` into a learner whose
-    standing network already existed."""
-    from buv.algorithms.base import entropy_terms
-    from buv.algorithms.registry.sac import compute_terms, lean_calls
+@pytest.mark.parametrize("algo,seed", [("sac", 6), ("redq", 7)])
+def test_entropy_terms_equal_torchrls_forward(algo, seed, env, transitions):
+    """SAC's and REDQ's terms (the actor's draws as tensor operations, SAC's on a standing
+    network, REDQ's under its stacked online and target parameters by ``stacked_forward``; the
+    critics by their ensemble forward on tensors) are their TorchRL loss's ``forward`` bit for
+    bit: the three losses, their gradients, |delta| (REDQ's from forward's delta^2), the
+    temperature and entropy, the generator at the same place afterwards (REDQ's subset and the
+    draws); after updates and after ``load_state_dict`` into a learner whose lean calls already
+    existed; the priority weights count."""
     from buv.algorithms.standing import made_once
 
-    batch, learners = _weighted_batch_and_moved_learners("sac", env, transitions, 6, updates=4)
+    module = importlib.import_module(f"buv.algorithms.registry.{algo}")
+    batch, learners = _weighted_batch_and_moved_learners(algo, env, transitions, seed, updates=3)
     for learner in learners:
         lm = learner.loss_module
-        assert made_once(lm, lean_calls) is not None
+        assert made_once(lm, module.lean_calls) is not None
         params = [*lm.actor_network_params.values(True, True),
                   *lm.qvalue_network_params.values(True, True), lm.log_alpha]
         torch.manual_seed(11)
-        ref_batch = batch.clone()
-        ref = entropy_terms(lm, ref_batch)
-        after_ref = torch.rand(3)
-        torch.manual_seed(11)
-        got = compute_terms(lm, batch.clone())
-        assert torch.equal(torch.rand(3), after_ref)  # the same draws, in the same place
-        assert torch.equal(got.td_error, ref.td_error)
-        assert all(torch.equal(got.extra[k], ref.extra[k]) for k in ("alpha", "entropy"))
-        assert set(got.losses) == set(ref.losses) == {"critic", "actor", "alpha"}
-        for term, loss in got.losses.items():
-            assert torch.equal(loss, ref.losses[term]), term
-            for a, b in zip(torch.autograd.grad(loss, params, allow_unused=True, retain_graph=True),
-                            torch.autograd.grad(ref.losses[term], params, allow_unused=True,
-                                                retain_graph=True), strict=True):
-                assert (a is None and b is None) or torch.equal(a, b), term
-    unweighted = batch.exclude("priority_weight")
-    torch.manual_seed(11)
-    assert not torch.equal(compute_terms(lm, unweighted).losses["critic"], got.losses["critic"])
-
-
-def test_redq_terms_equal_torchrls_forward(env, transitions):
-    """REDQ's terms (the actor under its stacked online and target parameters by
-    ``stacked_forward`` and the lean draw, the 22 critic evaluations by the ensemble forward on
-    tensors) are ``REDQLoss.forward``'s bit for bit: the three losses, their gradients, |delta|
-    (from forward's delta^2), the temperature and entropy, the subset and the draws in the same
-    place of the generator; after updates and after ``load_state_dict``."""
-    from buv.algorithms.registry.redq import compute_terms, lean_calls
-    from buv.algorithms.standing import made_once
-
-    batch, learners = _weighted_batch_and_moved_learners("redq", env, transitions, 7, updates=3)
-    for learner in learners:
-        lm = learner.loss_module
-        assert made_once(lm, lean_calls) is not None
-        params = [*lm.actor_network_params.values(True, True),
-                  *lm.qvalue_network_params.values(True, True), lm.log_alpha]
-        torch.manual_seed(12)
         ref_batch = batch.clone()
         ref = lm(ref_batch)
         after_ref = torch.rand(3)
-        torch.manual_seed(12)
-        got = compute_terms(lm, batch.clone(), update_actor=True)
-        assert torch.equal(torch.rand(3), after_ref)
-        assert torch.equal(got.td_error, ref_batch["td_error"].sqrt())
-        assert torch.equal(got.extra["alpha"], ref["alpha"])
-        assert torch.equal(got.extra["entropy"], ref["entropy"])
+        torch.manual_seed(11)
+        got = module.compute_terms(lm, batch.clone(), True)
+        assert torch.equal(torch.rand(3), after_ref)  # the same draws, in the same place
+        delta = ref_batch["td_error"]
+        assert torch.equal(got.td_error, delta.sqrt() if algo == "redq" else delta)
+        assert all(torch.equal(got.extra[k], ref[k]) for k in ("alpha", "entropy"))
+        assert set(got.losses) == {"critic", "actor", "alpha"}
         for term, key in (("critic", "loss_qvalue"), ("actor", "loss_actor"),
                           ("alpha", "loss_alpha")):
             assert torch.equal(got.losses[term], ref[key]), term
-            for a, b in zip(torch.autograd.grad(got.losses[term], params, allow_unused=True,
-                                                retain_graph=True),
-                            torch.autograd.grad(ref[key], params, allow_unused=True,
-                                                retain_graph=True), strict=True):
+            grads = [torch.autograd.grad(t, params, allow_unused=True, retain_graph=True)
+                     for t in (got.losses[term], ref[key])]
+            for a, b in zip(*grads, strict=True):
                 assert (a is None and b is None) or torch.equal(a, b), term
+    unweighted = batch.exclude("priority_weight")
+    torch.manual_seed(11)
+    assert not torch.equal(module.compute_terms(lm, unweighted, True).losses["critic"],
+                           got.losses["critic"])
 
 
 def test_stacked_forward_is_vmap_of_the_network_bit_for_bit():

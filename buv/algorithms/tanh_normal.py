@@ -22,11 +22,14 @@ actor has that distribution, and None otherwise (the caller then keeps TorchRL's
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     import torch
     from torch import nn
+    from torchrl.objectives import LossModule
 
 
 def distribution_network(actor: nn.Module) -> nn.Module | None:
@@ -49,6 +52,36 @@ def distribution_network(actor: nn.Module) -> nn.Module | None:
             and torch.all(torch.as_tensor(kwargs["high"]) == 1)):
         return None
     return params.module
+
+
+@dataclass(frozen=True)
+class LeanCalls:
+    """What the terms of a loss over such an actor call instead of TorchRL's machinery: the
+    actor's ``observation -> (loc, scale)`` network, where its parameters are in the loss's actor
+    parameter sets, the critics' ensemble forward (``buv.algorithms.ensemble``) and the key of the
+    observation both read."""
+
+    actor: nn.Module
+    actor_key: tuple[str, ...]
+    critics: Callable
+    observation: str
+
+
+def lean_calls(loss: LossModule) -> LeanCalls | None:
+    """``loss``'s calls for lean terms: its actor has the distribution ``draw`` stands for, its
+    critics an ensemble forward, and both read one observation key (the critics then the action);
+    else None (the terms are then the loss's ``forward``)."""
+    from buv.algorithms.ensemble import ensemble_forward_of
+
+    critics = ensemble_forward_of(loss)
+    net = distribution_network(loss.actor_network)
+    if net is None or critics is None:
+        return None
+    (observation,) = loss.actor_network.module[0].in_keys
+    if list(loss.qvalue_network.in_keys) != [observation, loss.tensor_keys.action]:
+        return None
+    name = next(n for n, m in loss.actor_network.named_modules() if m is net)
+    return LeanCalls(net, tuple(name.split(".")), critics, observation)
 
 
 def draw(net: nn.Module, observation: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -81,4 +114,4 @@ _LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))  # the constants as torch.distr
 _LOG2 = math.log(2.0)
 
 
-__all__ = ["distribution_network", "draw", "draw_from"]
+__all__ = ["LeanCalls", "distribution_network", "draw", "draw_from", "lean_calls"]

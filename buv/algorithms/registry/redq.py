@@ -19,7 +19,6 @@ those do not stand for keeps ``REDQLoss.forward`` itself.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -36,8 +35,9 @@ from buv.algorithms.standing import made_once
 from buv.validation import integer, join, number, positive
 
 if TYPE_CHECKING:
-    from torch import nn
     from torchrl.objectives import REDQLoss
+
+    from buv.algorithms.tanh_normal import LeanCalls
 
 
 @dataclass
@@ -67,33 +67,13 @@ def build_loss(cfg: REDQConfig, actor, critic, action_spec) -> REDQLoss:
     return loss  # loads the state_dict of a trained one
 
 
-@dataclass(frozen=True)
-class LeanCalls:
-    """What ``compute_terms`` calls: the actor's ``observation -> (loc, scale)`` network and the key
-    of its parameters in the loss's actor parameter sets, the critics' ensemble forward, and the
-    observation's key."""
-
-    actor: nn.Module
-    actor_key: tuple[str, ...]
-    critics: Callable
-    observation: str
-
-
 def lean_calls(loss: REDQLoss) -> LeanCalls | None:
     """The calls of ``compute_terms`` for ``loss``, or None where they do not stand for the
     loss's own (then ``compute_terms`` is ``REDQLoss.forward``)."""
-    from buv.algorithms.ensemble import ensemble_forward_of
-    from buv.algorithms.tanh_normal import distribution_network
+    from buv.algorithms.tanh_normal import lean_calls as tanh_normal_calls
 
-    critics = ensemble_forward_of(loss)
-    net = distribution_network(loss.actor_network)
-    if net is None or critics is None or loss.gSDE:
-        return None
-    (observation,) = loss.actor_network.module[0].in_keys
-    if list(loss.qvalue_network.in_keys) != [observation, loss.tensor_keys.action]:
-        return None
-    name = next(n for n, m in loss.actor_network.named_modules() if m is net)
-    return LeanCalls(net, tuple(name.split(".")), critics, observation)
+    calls = tanh_normal_calls(loss)
+    return None if calls is None or loss.gSDE else calls
 
 
 def compute_terms(loss: REDQLoss, batch, update_actor: bool) -> LossTerms:

@@ -15,8 +15,7 @@ TanhNormal actor, a critic without an ensemble forward) gets ``SACLoss.forward``
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 from buv.algorithms.base import (
@@ -31,8 +30,9 @@ from buv.algorithms.base import (
 )
 
 if TYPE_CHECKING:
-    from torch import nn
     from torchrl.objectives import SACLoss
+
+    from buv.algorithms.tanh_normal import LeanCalls
 
 
 @dataclass
@@ -48,32 +48,18 @@ def build_loss(cfg: SACConfig, actor, critic, action_spec) -> SACLoss:
     return SACLoss(actor, critic, **entropy_loss_kwargs(cfg, action_spec), delay_qvalue=True)
 
 
-@dataclass(frozen=True)
-class LeanCalls:
-    """What ``compute_terms`` calls: the actor's ``observation -> (loc, scale)`` network holding
-    the loss's actor parameters, the critics' ensemble forward, and the observation's key."""
-
-    actor: nn.Module
-    critics: Callable
-    observation: str
-
-
 def lean_calls(loss: SACLoss) -> LeanCalls | None:
-    """The calls of ``compute_terms`` for ``loss``, or None where they do not stand for the
-    loss's own (then ``compute_terms`` is ``SACLoss.forward``)."""
-    from buv.algorithms.ensemble import ensemble_forward_of
+    """The calls of ``compute_terms`` for ``loss`` (the actor's network standing, holding the
+    loss's actor parameters), or None where they do not stand for the loss's own (then
+    ``compute_terms`` is ``SACLoss.forward``)."""
     from buv.algorithms.standing import standing
-    from buv.algorithms.tanh_normal import distribution_network
+    from buv.algorithms.tanh_normal import lean_calls as tanh_normal_calls
 
-    critics = ensemble_forward_of(loss)
-    net = distribution_network(loss.actor_network)
-    if net is None or critics is None or loss.skip_done_states or loss._version != 2:
+    calls = tanh_normal_calls(loss)
+    if calls is None or loss.skip_done_states or loss._version != 2:
         return None
-    (observation,) = loss.actor_network.module[0].in_keys
-    if list(loss.qvalue_network.in_keys) != [observation, loss.tensor_keys.action]:
-        return None
-    own = distribution_network(standing(loss.actor_network, loss.actor_network_params))
-    return LeanCalls(own, critics, observation)
+    own = standing(calls.actor, loss.actor_network_params.get(calls.actor_key))
+    return replace(calls, actor=own)
 
 
 def compute_terms(loss: SACLoss, batch, update_actor: bool = True) -> LossTerms:
