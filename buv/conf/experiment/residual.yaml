@@ -1,16 +1,17 @@
 # @package _global_
-# experiment=robust with a residual action space (ours; issue 19's levers L4, L7, L9, L18 and L19,
-# docs/performance.md, "A policy for every scenario"): the PID of eq. 17 acts on every step inside
-# the env and the agent learns a correction of at most +-0.1 to its fin commands; the actor's
-# output layer starts at zero, so the untrained policy is the PID exactly and learns what the PID
-# lacks on a moving target or under a push. The PID inside is not the tuned default (tuned on the
-# static target) but the per-loop retune that buv.experiments.pid_family chose on the validation
-# stream for Section VII's conditions (docs/results/pid_family): surge P and D x1.25, yaw P and D
-# x2 (PIDConfig's 21.6, 44.4, 5.04, 9.6). Most of what the preset gains over the tuned PID is that
-# PID's (docs/results.md, Section VII). The
-# correction goes onto the PID's sums before their clip: where the PID saturates (far from the
-# target) it drives flat out, as the PID does. The correction costs its squared size in the
-# training reward, so where it buys nothing it shrinks toward the PID's command (evaluations
+# experiment=robust with a residual action space (ours; issue 19's levers L4, L7, L9, L18, L19 and
+# L31, docs/performance.md, "A policy for every scenario"): the PID of eq. 17 acts on every step
+# inside the env and the agent learns a correction to its fin commands, here with CrossQ and the
+# full range (L31): the correction may move each fin command anywhere in [-1, 1] where the PID
+# is not saturated; the actor's output layer starts at zero, so the untrained policy is the PID
+# exactly and learns what the PID lacks on a moving target or under a push. The PID inside is not
+# the tuned default (tuned on the static target) but the per-loop retune that
+# buv.experiments.pid_family chose on the validation stream for Section VII's conditions
+# (docs/results/pid_family): surge P and D x1.25, yaw P and D x2 (PIDConfig's 21.6, 44.4, 5.04,
+# 9.6). Most of what the preset gains over the tuned PID is that PID's (docs/results.md, Section
+# VII). The correction goes onto the PID's sums before their clip: where the PID saturates (far
+# from the target) it drives flat out, as the PID does. The correction costs its squared size in
+# the training reward, so where it buys nothing it shrinks toward the PID's command (evaluations
 # report eq. 7's reward, without the cost). No supervision (the PID is in every action already)
 # and random warm-up actions, which here are corrections around the PID.
 #   python -m buv.train experiment=residual seed=0
@@ -20,13 +21,14 @@
 # exported graph beside it.
 defaults:
   - robust
+  - override /algo: crossq   # L31; with DDPG (L22) the full range missed perturbed plants on every seed
   - override /supervision: none
 
 env:
   residual:
     enabled: true
-    scale: 0.1              # the correction's range (L19); at 0.3 (L18) it cost static targets and state
-                            # noise up to 2 reward against this PID; 1.0 (free to override it) trained worse
+    scale: 1.0              # the correction's range (L31, with CrossQ); with DDPG 0.1 (L19) left the policy
+                            # its PID to within a reward point, 1.0 (L22) cost pushes, state noise, perturbed plants
     before_clip: true       # after the clip, the correction held a saturated PID back: reached later
     penalty: 1.0            # 4.0 pulled it too far back (static and perturbed plants below the PID)
     pid:                    # x1.25-r2 of docs/results/pid_family; integral gains the default's
