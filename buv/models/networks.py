@@ -118,27 +118,24 @@ def _linear(params: TensorDictBase, x: torch.Tensor) -> torch.Tensor:
     return torch.matmul(x, params.get("weight").mT) + params.get("bias").unsqueeze(-2)
 
 
-def stacked_forward(net: nn.Module, params: TensorDictBase, x: torch.Tensor):
+def stacked_forward(net: nn.Module, params: TensorDictBase | None, x: torch.Tensor):
     """``net(x)`` for each of ``E`` parameter sets at once, as ``torch.vmap`` of a functional call
     computes it: ``params`` is ``net``'s parameters stacked (a TensorDict of batch [E] keyed as
-    its submodules), ``x`` is [E, B, .]. ``net`` is ``nn.Linear`` layers (each a broadcast
-    matmul and bias, as vmap lowers ``F.linear``) in ``nn.Sequential`` containers, between modules
-    without parameters or buffers (activations, ``NormalParamExtractor``), which act elementwise
-    or along the last dim and are called as they are."""
+    its submodules, ``TensorDict.from_module``'s layout), ``x`` is [E, B, .]. ``net`` is
+    ``nn.Linear`` layers (each a broadcast matmul and bias, as vmap lowers ``F.linear``) in
+    ``nn.Sequential`` containers, between modules without parameters or buffers (activations,
+    ``NormalParamExtractor``: no entry in ``params``), which act elementwise or along the last dim
+    and are called as they are."""
     if isinstance(net, nn.Linear):
         return _linear(params, x)
     if isinstance(net, nn.Sequential):
         for name, layer in net.named_children():
-            x = stacked_forward(layer, params.get(name) if _has_state(layer) else None, x)
+            x = stacked_forward(layer, params.get(name, None), x)
         return x
-    if _has_state(net):
+    if params is not None:
         raise ValueError(f"stacked_forward has no rule for {type(net).__name__}, which holds "
                          "parameters or buffers; it takes Linear layers in Sequential containers")
     return net(x)
-
-
-def _has_state(module: nn.Module) -> bool:
-    return any(True for _ in module.parameters()) or any(True for _ in module.buffers())
 
 
 def actor_trunk(obs_dim: int, hidden: Sequence[int], out_dim: int) -> nn.Sequential:
@@ -166,5 +163,4 @@ def zero_output_layer(net: nn.Module) -> None:
 
 
 __all__ = ["FusionCritic", "actor_trunk", "deterministic_actor_net", "mlp", "stacked_forward",
-           "trunk_activations",
-           "zero_output_layer"]
+           "trunk_activations", "zero_output_layer"]

@@ -111,8 +111,9 @@ def compute_terms(loss: REDQLoss, batch, update_actor: bool) -> LossTerms:
                    action.expand(n, *action.shape)])).squeeze(-1)
     q_actor, q_next, pred = q.split([n, m, n], dim=0)
     log_prob_actor, log_prob_next = log_prob.unbind(0)
-    loss_actor = -(q_actor - loss.alpha * log_prob_actor)
-    next_value = (q_next - loss.alpha * log_prob_next).min(0)[0]
+    alpha = loss.alpha  # clamped to [min_alpha, max_alpha], no grad
+    loss_actor = -(q_actor - alpha * log_prob_actor)
+    next_value = (q_next - alpha * log_prob_next).min(0)[0]
     target = loss.value_estimator.value_estimate(
         batch, next_value=next_value.unsqueeze(-1)).squeeze(-1)
     loss_critic = distance_loss(pred, target.expand_as(pred), loss_function=loss.loss_function)
@@ -123,7 +124,7 @@ def compute_terms(loss: REDQLoss, batch, update_actor: bool) -> LossTerms:
               ((CRITIC, loss_critic), (ACTOR, loss_actor), ("alpha", loss_alpha))}
     delta2 = (pred - target).pow(2).detach().max(0)[0]  # what forward writes to td_error
     return LossTerms(losses=losses, td_error=delta2.sqrt(),
-                     extra={"alpha": loss.alpha.detach(), "entropy": -log_prob.detach().mean()})
+                     extra={"alpha": alpha, "entropy": -log_prob.detach().mean()})
 
 
 ALGORITHM = Algorithm("redq", REDQConfig, build_loss, compute_terms, entropy_groups,
