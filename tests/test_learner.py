@@ -208,15 +208,16 @@ def test_td3_critic_term_with_standing_actors_equals_torchrls_value_loss(env, tr
             assert torch.equal(a, b)
 
 
-@pytest.mark.parametrize("algo,seed", [("sac", 6), ("redq", 7)])
+@pytest.mark.parametrize("algo,seed", [("sac", 6), ("redq", 7), ("crossq", 8)])
 def test_entropy_terms_equal_torchrls_forward(algo, seed, env, transitions):
-    """SAC's and REDQ's terms (the actor's draws as tensor operations, SAC's on a standing
-    network, REDQ's under its stacked online and target parameters by ``stacked_forward``; the
-    critics by their ensemble forward on tensors) are their TorchRL loss's ``forward`` bit for
-    bit: the three losses, their gradients, |delta| (REDQ's from forward's delta^2), the
-    temperature and entropy, the generator at the same place afterwards (REDQ's subset and the
-    draws); after updates and after ``load_state_dict`` into a learner whose lean calls already
-    existed; the priority weights count."""
+    """SAC's, REDQ's and CrossQ's terms (the actor's draws as tensor operations, SAC's and
+    CrossQ's on a standing network, REDQ's under its stacked online and target parameters by
+    ``stacked_forward``; the critics by their ensemble forward on tensors, CrossQ's batch-normalised)
+    are their TorchRL loss's ``forward`` bit for bit: the three losses, their gradients, |delta|
+    (REDQ's from forward's delta^2), the temperature and entropy, CrossQ's running statistics
+    afterwards, the generator at the same place afterwards (REDQ's subset and the draws); after
+    updates and after ``load_state_dict`` into a learner whose lean calls already existed; the
+    priority weights count."""
     from buv.algorithms.standing import made_once
 
     module = importlib.import_module(f"buv.algorithms.registry.{algo}")
@@ -224,25 +225,36 @@ def test_entropy_terms_equal_torchrls_forward(algo, seed, env, transitions):
     for learner in learners:
         lm = learner.loss_module
         assert made_once(lm, module.lean_calls) is not None
-        params = [*lm.actor_network_params.values(True, True),
-                  *lm.qvalue_network_params.values(True, True), lm.log_alpha]
+        params = [p for p in (*lm.actor_network_params.values(True, True),
+                              *lm.qvalue_network_params.values(True, True), lm.log_alpha)
+                  if p.requires_grad]
+        buffers = [b for b in lm.qvalue_network_params.values(True, True) if not b.requires_grad]
+        assert bool(buffers) == (algo == "crossq")  # its batch norms' running statistics
+        before = [b.clone() for b in buffers]
         torch.manual_seed(11)
         ref_batch = batch.clone()
         ref = lm(ref_batch)
         after_ref = torch.rand(3)
+        terms = (("critic", "loss_qvalue"), ("actor", "loss_actor"), ("alpha", "loss_alpha"))
+        ref_grads = {term: torch.autograd.grad(ref[key], params, allow_unused=True,
+                                               retain_graph=True) for term, key in terms}
+        moved = [b.clone() for b in buffers]
+        for b, v in zip(buffers, before, strict=True):
+            b.copy_(v)
         torch.manual_seed(11)
         got = module.compute_terms(lm, batch.clone(), True)
         assert torch.equal(torch.rand(3), after_ref)  # the same draws, in the same place
+        assert all(torch.equal(b, m) for b, m in zip(buffers, moved, strict=True))
+        assert any(not torch.equal(b, v) for b, v in zip(buffers, before, strict=True)) or not buffers
         delta = ref_batch["td_error"]
         assert torch.equal(got.td_error, delta.sqrt() if algo == "redq" else delta)
         assert all(torch.equal(got.extra[k], ref[k]) for k in ("alpha", "entropy"))
         assert set(got.losses) == {"critic", "actor", "alpha"}
-        for term, key in (("critic", "loss_qvalue"), ("actor", "loss_actor"),
-                          ("alpha", "loss_alpha")):
+        for term, key in terms:
             assert torch.equal(got.losses[term], ref[key]), term
-            grads = [torch.autograd.grad(t, params, allow_unused=True, retain_graph=True)
-                     for t in (got.losses[term], ref[key])]
-            for a, b in zip(*grads, strict=True):
+            grads = torch.autograd.grad(got.losses[term], params, allow_unused=True,
+                                        retain_graph=True)
+            for a, b in zip(grads, ref_grads[term], strict=True):
                 assert (a is None and b is None) or torch.equal(a, b), term
     unweighted = batch.exclude("priority_weight")
     torch.manual_seed(11)
@@ -478,32 +490,37 @@ def test_a_schedule_needs_the_run_length_and_its_values_are_checked(env):
 
 
 @pytest.mark.parametrize("algo", ALGOS)
-def test_batched_critic_ensemble_trains_bit_for_bit_as_torchrls_vmap(algo, env, transitions):
-    """Where the loss's vmapped critic callers are replaced (``buv.algorithms.ensemble``: TD3,
-    SAC, REDQ, not the batch-normalised critics of CrossQ, DDPG has none), four updates leave
-    every parameter, target and optimizer-visible tensor of the loss equal, bit for bit, to the
-    same updates with TorchRL's vmap restored; a tensordict of another batch shape goes to vmap."""
+def test_batched_critic_ensemble_trains_bit_for_bit_as_torchrls_vmap(algo, env, transitions,
+                                                                     monkeypatch):
+    """Where the critic ensemble is called as one batched forward (``buv.algorithms.ensemble``:
+    TD3, SAC, REDQ, CrossQ's batch-normalised critics too; DDPG has none), four updates leave
+    every parameter, target, running statistic and optimizer-visible tensor of the loss equal,
+    bit for bit, to the same updates by TorchRL alone: the loss's own vmapped callers and, for the
+    terms computed on tensors, its own ``forward`` (no critic offers an ensemble forward there);
+    a tensordict of another batch shape goes to vmap."""
+    import buv.algorithms.ensemble as ensemble
     from buv.algorithms.ensemble import CALLERS
 
-    def run(restore_vmap: bool):
+    def run():
         learner = _learner(algo, env)
         lm = learner.loss_module
         replaced = [n for n in CALLERS
                     if getattr(getattr(lm, n, None), "__module__", "") == "buv.algorithms.ensemble"]
-        if restore_vmap and replaced:
-            lm._make_vmap()
         torch.manual_seed(1)
         gen = torch.Generator().manual_seed(2)
         for _ in range(4):
             learner.update(transitions[torch.randint(len(transitions), (32,), generator=gen)])
         return replaced, lm.state_dict()
 
-    replaced, batched = run(False)
+    replaced, batched = run()
     lm = _learner(algo, env).loss_module
     has_callers = any(hasattr(lm, n) for n in CALLERS)
-    assert bool(replaced) == (has_callers and not get_algorithm(algo).critic_batch_norm)
-    assert bool(replaced) == (algo in ("td3", "sac", "redq"))  # the registry as of this test
-    _, vmapped = run(True)
+    assert bool(replaced) == has_callers
+    assert bool(replaced) == (algo in ("td3", "sac", "redq", "crossq"))  # the registry today
+    with monkeypatch.context() as m:
+        m.setattr(ensemble, "ensemble_forward_of", lambda loss: None)
+        none, vmapped = run()
+    assert not none
     assert batched.keys() == vmapped.keys()
     for k in batched:
         assert torch.equal(batched[k], vmapped[k]), k

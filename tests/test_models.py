@@ -159,8 +159,10 @@ def test_model_config_rejects_a_zero_actor_output_that_is_not_a_bool():
 
 def test_critic_ensemble_forward_is_forward_under_each_stacked_parameter_set():
     """``ensemble_forward`` on E = 3 stacked parameter sets equals ``forward`` with each set
-    swapped in, for a batch shared by the sets and for a batch per set; the batch-normalised
-    critic refuses it (its statistics are module state)."""
+    swapped in, for a batch shared by the sets and for a batch per set; for the batch-normalised
+    critic too, in training mode (each set's batch statistics, each set's running statistics
+    moved as its own module's) and in evaluation mode (the running ones); a batch norm it has no
+    rule for (momentum None: a cumulative average) is refused."""
     torch.manual_seed(0)
     critics = [make_critic() for _ in range(3)]
     net = critics[0].module
@@ -173,7 +175,24 @@ def test_critic_ensemble_forward_is_forward_under_each_stacked_parameter_set():
         torch.testing.assert_close(shared[e], c.module(s, a))
         torch.testing.assert_close(per_set[e], c.module(s, a))
     assert net.supports_ensemble_forward
-    bn = make_critic(batch_norm=True).module
+
+    bns = [make_critic(ModelConfig(batch_norm_momentum=0.3), batch_norm=True).module
+           for _ in range(3)]
+    stacked = torch.stack([TensorDict.from_module(m) for m in bns]).clone()
+    bn = bns[0]
+    assert bn.supports_ensemble_forward
+    for training in (True, False):
+        bn.train(training)
+        got = bn.ensemble_forward(stacked, s, a)
+        for e, m in enumerate(bns):
+            m.train(training)
+            torch.testing.assert_close(got[e], m(s, a))
+            for key, value in TensorDict.from_module(m).items(True, True):
+                torch.testing.assert_close(stacked[e][key], value, msg=str(key))
+    assert int(stacked["fuse_norm", "num_batches_tracked"][0]) == 1
+    assert not torch.equal(stacked["fuse_norm", "running_mean"][0],
+                           stacked["fuse_norm", "running_mean"][1])
+    bn.fuse_norm.momentum = None
     assert not bn.supports_ensemble_forward
-    with pytest.raises(ValueError, match="batch-normalised"):
-        bn.ensemble_forward(TensorDict.from_module(bn).expand(3), s, a)
+    with pytest.raises(ValueError, match="momentum=None"):
+        bn.ensemble_forward(stacked, s, a)

@@ -11,8 +11,10 @@ same arithmetic, bit for bit the values and gradients of vmap (``tests/test_lear
 every parameter after updates against the vmapped loss). Everything else of the loss -- its
 targets, its ensemble's parameters, its detached copies, its reductions -- stays TorchRL's.
 
-A critic without ``ensemble_forward`` (or one that declines, the batch-normalised critic of
-CrossQ) keeps TorchRL's vmap; so does a call whose batch is not the shape the caller was made for.
+A batch-normalised critic (CrossQ's) is called so too: its ``ensemble_forward`` runs each batch
+norm as vmap's batch rule does, and moves the stacked running statistics in place. A critic without
+``ensemble_forward`` (or one that declines, ``supports_ensemble_forward`` False) keeps TorchRL's
+vmap; so does a call whose batch is not the shape the caller was made for.
 """
 
 from __future__ import annotations

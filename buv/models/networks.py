@@ -10,7 +10,9 @@ results and theirs. Initialisation is PyTorch's default (the paper does not give
 
 The critic also evaluates itself under stacked parameter sets (``FusionCritic.ensemble_forward``),
 the arithmetic ``torch.vmap`` of ``forward`` does, without vmap's per-call machinery: an ensemble
-of critics is one call (ours; ``buv.algorithms.ensemble`` says who calls it).
+of critics is one call (ours; ``buv.algorithms.ensemble`` says who calls it). With batch norm too:
+each ``BatchNorm1d`` then normalises every set's features side by side and updates the stacked
+running statistics in place, as vmap's batch rule for batch norm does.
 
 Ours, an option: the critic with ``BatchNorm1d`` on each hidden layer's pre-activation (the fused
 embedding and each hidden layer of the head), for algorithms that replace target networks by batch
@@ -87,9 +89,11 @@ class FusionCritic(nn.Module):
 
     @property
     def supports_ensemble_forward(self) -> bool:
-        """Whether ``ensemble_forward`` applies: not with batch norm, whose statistics are the
-        module's state rather than a function of its parameters."""
-        return isinstance(self.fuse_norm, nn.Identity)
+        """Whether ``ensemble_forward`` applies: always without batch norm; with it, where each
+        ``BatchNorm1d`` is ``_batch_norm``'s kind (affine, tracking running statistics with a
+        fixed momentum)."""
+        return all(_batch_norm_applies(m) for m in self.modules()
+                   if isinstance(m, nn.modules.batchnorm._BatchNorm))
 
     def ensemble_forward(self, params: TensorDictBase, observation: torch.Tensor,
                          action: torch.Tensor) -> torch.Tensor:
@@ -100,15 +104,24 @@ class FusionCritic(nn.Module):
 
         Each layer is ``matmul(x, W^T) + b`` broadcast over the sets: the operations
         ``torch.vmap`` of ``forward`` runs, in the same order, so values and gradients are those
-        of vmap bit for bit (``tests/test_learner.py``)."""
+        of vmap bit for bit (``tests/test_learner.py``). A ``BatchNorm1d`` is ``_batch_norm``
+        under its stacked parameters and running statistics (``params`` then holds the buffers
+        too), in training or evaluation mode as that layer is."""
         if not self.supports_ensemble_forward:
-            raise ValueError("ensemble_forward of a batch-normalised FusionCritic: its batch "
-                             "statistics are module state; call forward per parameter set")
+            raise ValueError("ensemble_forward of a FusionCritic whose BatchNorm1d is not affine, "
+                             "does not track running statistics or has momentum=None")
         fused = (_linear(params.get("state_embed"), observation)
                  + _linear(params.get("action_embed"), action))
+        if not isinstance(self.fuse_norm, nn.Identity):
+            fused = _batch_norm(self.fuse_norm, params.get("fuse_norm"), fused)
         x, head = self.fuse_act(fused), params.get("head")
         for i, layer in enumerate(self.head):
-            x = _linear(head.get(str(i)), x) if isinstance(layer, nn.Linear) else layer(x)
+            if isinstance(layer, nn.Linear):
+                x = _linear(head.get(str(i)), x)
+            elif isinstance(layer, nn.BatchNorm1d):
+                x = _batch_norm(layer, head.get(str(i)), x)
+            else:
+                x = layer(x)
         return x
 
 
@@ -116,6 +129,30 @@ def _linear(params: TensorDictBase, x: torch.Tensor) -> torch.Tensor:
     """An ``nn.Linear`` under its stacked parameters (``weight`` [E, out, in], ``bias`` [E, out]),
     as vmap lowers ``F.linear``: a broadcast matmul, then the bias."""
     return torch.matmul(x, params.get("weight").mT) + params.get("bias").unsqueeze(-2)
+
+
+def _batch_norm_applies(layer: nn.Module) -> bool:
+    return (isinstance(layer, nn.BatchNorm1d) and layer.affine and layer.track_running_stats
+            and layer.momentum is not None)
+
+
+def _batch_norm(layer: nn.BatchNorm1d, params: TensorDictBase, x: torch.Tensor) -> torch.Tensor:
+    """``layer`` under its stacked parameters and running statistics (``weight``, ``bias``,
+    ``running_mean``, ``running_var`` [E, C], ``num_batches_tracked`` [E]) on ``x`` [E, B, C], in
+    ``layer``'s mode, as vmap's batch rule runs ``nn.BatchNorm1d.forward``: the E sets' features
+    side by side as one [B, E * C] batch norm without affine terms (its running statistics views
+    of the stacked ones, updated in place in training mode), laid out [E, C, B], times the weight,
+    plus the bias, then [E, B, C]. The layout is the rule's, not a choice: the gradients' sums run
+    in memory order, and only this one gives vmap's bit for bit."""
+    sets, batch, width = x.shape
+    out = nn.functional.batch_norm(
+        x.movedim(0, 1).reshape(batch, sets * width), params.get("running_mean").view(-1),
+        params.get("running_var").view(-1), None, None, layer.training, layer.momentum, layer.eps)
+    if layer.training:
+        params.get("num_batches_tracked").add_(1)
+    out = out.transpose(0, 1).reshape(sets, width, batch)
+    return (out * params.get("weight").unsqueeze(-1) + params.get("bias").unsqueeze(-1)
+            ).transpose(1, 2)
 
 
 def stacked_forward(net: nn.Module, params: TensorDictBase | None, x: torch.Tensor):
