@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
@@ -84,6 +84,19 @@ def lean_calls(loss: LossModule) -> LeanCalls | None:
     return LeanCalls(net, tuple(name.split(".")), critics, observation)
 
 
+def standing_lean_calls(loss: LossModule) -> LeanCalls | None:
+    """``lean_calls(loss)`` with the actor's network standing (``buv.algorithms.standing``),
+    holding the loss's online actor parameters: the calls of a loss that draws from that one set
+    (SAC's, CrossQ's)."""
+    from buv.algorithms.standing import standing
+
+    calls = lean_calls(loss)
+    if calls is None:
+        return None
+    own = standing(calls.actor, loss.actor_network_params.get(calls.actor_key))
+    return replace(calls, actor=own)
+
+
 def draw(net: nn.Module, observation: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """``TanhNormal(*net(observation), low=-1, high=1).rsample_and_log_prob()``: the action
     [..., A] and its log-probability [...] (summed over the action's dims)."""
@@ -114,4 +127,5 @@ _LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))  # the constants as torch.distr
 _LOG2 = math.log(2.0)
 
 
-__all__ = ["LeanCalls", "distribution_network", "draw", "draw_from", "lean_calls"]
+__all__ = ["LeanCalls", "distribution_network", "draw", "draw_from", "lean_calls",
+           "standing_lean_calls"]

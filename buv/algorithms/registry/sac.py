@@ -15,7 +15,7 @@ TanhNormal actor, a critic without an ensemble forward) gets ``SACLoss.forward``
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from buv.algorithms.base import (
@@ -52,14 +52,9 @@ def lean_calls(loss: SACLoss) -> LeanCalls | None:
     """The calls of ``compute_terms`` for ``loss`` (the actor's network standing, holding the
     loss's actor parameters), or None where they do not stand for the loss's own (then
     ``compute_terms`` is ``SACLoss.forward``)."""
-    from buv.algorithms.standing import standing
-    from buv.algorithms.tanh_normal import lean_calls as tanh_normal_calls
+    from buv.algorithms.tanh_normal import standing_lean_calls
 
-    calls = tanh_normal_calls(loss)
-    if calls is None or loss.skip_done_states or loss._version != 2:
-        return None
-    own = standing(calls.actor, loss.actor_network_params.get(calls.actor_key))
-    return replace(calls, actor=own)
+    return None if loss.skip_done_states or loss._version != 2 else standing_lean_calls(loss)
 
 
 def compute_terms(loss: SACLoss, batch, update_actor: bool = True) -> LossTerms:
