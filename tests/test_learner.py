@@ -212,7 +212,8 @@ def test_td3_critic_term_with_standing_actors_equals_torchrls_value_loss(env, tr
 def test_entropy_terms_equal_torchrls_forward(algo, seed, env, transitions):
     """SAC's, REDQ's and CrossQ's terms (the actor's draws as tensor operations, SAC's and
     CrossQ's on a standing network, REDQ's under its stacked online and target parameters by
-    ``stacked_forward``; the critics by their ensemble forward on tensors, CrossQ's batch-normalised)
+    ``stacked_forward``; the critics by their ensemble forward on tensors, CrossQ's
+    batch-normalised)
     are their TorchRL loss's ``forward`` bit for bit: the three losses, their gradients, |delta|
     (REDQ's from forward's delta^2), the temperature and entropy, CrossQ's running statistics
     afterwards, the generator at the same place afterwards (REDQ's subset and the draws); after
@@ -245,7 +246,8 @@ def test_entropy_terms_equal_torchrls_forward(algo, seed, env, transitions):
         got = module.compute_terms(lm, batch.clone(), True)
         assert torch.equal(torch.rand(3), after_ref)  # the same draws, in the same place
         assert all(torch.equal(b, m) for b, m in zip(buffers, moved, strict=True))
-        assert any(not torch.equal(b, v) for b, v in zip(buffers, before, strict=True)) or not buffers
+        assert not buffers or any(not torch.equal(b, v)
+                                  for b, v in zip(buffers, before, strict=True))
         delta = ref_batch["td_error"]
         assert torch.equal(got.td_error, delta.sqrt() if algo == "redq" else delta)
         assert all(torch.equal(got.extra[k], ref[k]) for k in ("alpha", "entropy"))
