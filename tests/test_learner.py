@@ -212,13 +212,12 @@ def test_td3_critic_term_with_standing_actors_equals_torchrls_value_loss(env, tr
 def test_entropy_terms_equal_torchrls_forward(algo, seed, env, transitions):
     """SAC's, REDQ's and CrossQ's terms (the actor's draws as tensor operations, SAC's and
     CrossQ's on a standing network, REDQ's under its stacked online and target parameters by
-    ``stacked_forward``; the critics by their ensemble forward on tensors, CrossQ's
-    batch-normalised)
-    are their TorchRL loss's ``forward`` bit for bit: the three losses, their gradients, |delta|
-    (REDQ's from forward's delta^2), the temperature and entropy, CrossQ's running statistics
-    afterwards, the generator at the same place afterwards (REDQ's subset and the draws); after
-    updates and after ``load_state_dict`` into a learner whose lean calls already existed; the
-    priority weights count."""
+    ``stacked_forward``; the critics by their ensemble forward on tensors, CrossQ's batch
+    normalised) are their TorchRL loss's ``forward`` bit for bit: the three losses, their
+    gradients, |delta| (REDQ's from forward's delta^2), the temperature and entropy, CrossQ's
+    running statistics afterwards, the generator at the same place afterwards (REDQ's subset and
+    the draws); after updates and after ``load_state_dict`` into a learner whose lean calls
+    already existed; the priority weights count."""
     from buv.algorithms.standing import made_once
 
     module = importlib.import_module(f"buv.algorithms.registry.{algo}")
