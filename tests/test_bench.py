@@ -34,7 +34,7 @@ def test_bench_train_has_one_row_per_registered_algorithm(capsys):
     from buv.bench.sb3 import sb3_class
 
     assert main(["train", "--seconds", "0.01", "--loop-frames", "256", "--sb3-steps", "5",
-                 "--set", "collector.init_frames=256"]) == 0
+                 "--pairs", "2", "--set", "collector.init_frames=256"]) == 0
     table = _table(capsys.readouterr().out)
     assert table[0][:5] == ["algo", "batch", "floor upd/s", "update upd/s", "x floor"]
     rows = table[2:]
@@ -45,7 +45,22 @@ def test_bench_train_has_one_row_per_registered_algorithm(capsys):
         measured += ["floor upd/s", "x floor"] if r[0] in FLOORS else []
         measured += ["SB3 upd/s", "x SB3"] if sb3_class(r[0]) is not None else []
         assert all(float(cols[c].replace(",", "")) > 0 for c in measured), r
+        if "x SB3" in measured:  # the median of two pairs' ratios lies between them
+            low, high = (float(x) for x in cols["x SB3 range"].split("-"))
+            assert low <= float(cols["x SB3"]) <= high, r
+            measured.append("x SB3 range")
         assert all(cols[c] == "n/a" for c in cols if c not in measured and c not in ("algo", "batch"))
+
+
+def test_loop_rates_are_the_steady_loops_without_its_set_up_and_warm_up():
+    """The loop's rates are of the frames and updates the longer run adds: 2 batches of 256
+    frames at 64 updates each, so updates / frames is the update-to-data ratio exactly (the longer
+    run's totals, its warm-up frames without updates included, would give 192 / 1024)."""
+    from buv.bench.train import LOOP_OVERRIDES, loop_rates
+
+    rates = loop_rates([*LOOP_OVERRIDES, "collector.init_frames=256"], "ddpg", 512)
+    assert rates["loop updates/s"] > 0
+    assert rates["loop updates/s"] / rates["loop frames/s"] == pytest.approx(0.25, rel=1e-12)
 
 
 def test_alternated_rates_count_this_threads_cpu_time_not_the_wall_clock():

@@ -23,6 +23,7 @@ def _positive(parser, name: str, values) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     from buv.algorithms import ALGORITHMS
+    from buv.bench.train import PAIRS
 
     parser = argparse.ArgumentParser(prog="python -m buv.bench", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="what", required=True)
@@ -46,6 +47,9 @@ def main(argv: list[str] | None = None) -> int:
                    help="[frames] the training loop runs after its warm-up frames")
     p.add_argument("--sb3-steps", type=int, default=1_500,
                    help="SB3 env steps (= updates) timed after its warm-up")
+    p.add_argument("--pairs", type=int, default=PAIRS,
+                   help=f"loop / SB3 pairs measured in turn per algorithm; x SB3 is their median "
+                        f"ratio (default {PAIRS})")
     p.add_argument("--no-sb3", action="store_true", help="skip Stable-Baselines3")
     p = sub.add_parser("solve", help="frames and seconds to the first all-starts hold, buv vs SB3")
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
@@ -87,11 +91,11 @@ def main(argv: list[str] | None = None) -> int:
     elif args.what == "train":
         from buv.bench.train import bench_train, format_train_rows
 
-        _positive(parser, "--seconds/--loop-frames/--sb3-steps",
-                  [args.seconds, args.loop_frames, args.sb3_steps])
+        _positive(parser, "--seconds/--loop-frames/--sb3-steps/--pairs",
+                  [args.seconds, args.loop_frames, args.sb3_steps, args.pairs])
         print(format_train_rows(bench_train(args.algos, args.seconds, args.loop_frames,
                                             args.sb3_steps, sb3=not args.no_sb3,
-                                            overrides=args.set)))
+                                            overrides=args.set, pairs=args.pairs)))
     else:
         from buv.bench.solve import bench_solve, format_solve_rows
 

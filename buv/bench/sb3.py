@@ -17,9 +17,6 @@ networks) is not passed.
 from __future__ import annotations
 
 import inspect
-import time
-
-import torch
 
 
 def sb3_class(name: str):
@@ -84,18 +81,4 @@ def sb3_model(cfg, seed: int = 0, learning_starts: int = 100, defaults: bool = F
     return model
 
 
-def sb3_update_rate(cfg, steps: int) -> float | None:
-    """SB3's env steps (= gradient updates) per second after its warm-up, or None when SB3 has no
-    such algorithm. One torch thread, as ``buv``."""
-    if sb3_class(cfg.algo.name) is None:
-        return None
-    torch.set_num_threads(1)
-    warm = min(200, steps)
-    model = sb3_model(cfg, learning_starts=warm)
-    model.learn(warm + 5)  # fills the warm-up and runs the first updates
-    t0 = time.perf_counter()
-    model.learn(steps, reset_num_timesteps=False)
-    return steps / (time.perf_counter() - t0)
-
-
-__all__ = ["sb3_class", "sb3_model", "sb3_update_rate"]
+__all__ = ["sb3_class", "sb3_model"]

@@ -13,15 +13,20 @@ configuration (``buv/conf/config.yaml`` with ``algo=<name>``), the rows measure:
 - ``SB3``: Stable-Baselines3's same algorithm on ``buv/Tracking-v0`` with the same nets, batch,
   gamma and learning rates, one update per env step (``buv.bench.sb3``; needs ``.[bench]``).
 
-``x floor`` = update / floor (1 = no overhead); ``x SB3`` = loop updates/s / SB3 updates/s.
+``x floor`` = update / floor (1 = no overhead); ``x SB3`` = loop updates/s / SB3 updates/s, the
+median over ``PAIRS`` loop / SB3 pairs measured in turn (``loop_and_sb3``), ``x SB3 range`` the
+pairs' smallest and largest ratio.
 
 The floor, update and sample+update+prio rows are measured together: in turn, in ``ROUNDS``
 chunks each, on the CPU as this thread's CPU time (``time.thread_time``), and each row's figure
 is the median chunk. Two wall-clock rates taken one after the other moved ``x floor`` by 0.2
 between runs on a shared machine (docs/performance.md, "TorchRL's losses against their floors"):
 another process's time is not in this thread's CPU time, and a slow spell of the machine falls on
-every row of the round alike. On a GPU (``--set device=cuda``) the chunks are timed by the wall
-clock between two synchronisations, since the CPU's time says nothing of the kernels'.
+every row of the round alike. The loop and SB3 rows are CPU time too, in turn (both run in this
+thread): measured once each, one after the other on the wall clock, they gave ``x SB3``
+1.47-1.64 for DDPG and 1.35-1.49 for SAC in three quiet runs of one day (docs/performance.md).
+On a GPU (``--set device=cuda``) buv's rows are timed by the wall clock between two
+synchronisations, since the CPU's time says nothing of the kernels'.
 """
 
 from __future__ import annotations
@@ -54,6 +59,19 @@ def train_config(algo: str | None, overrides: list[str] = ()):
     return load_config(cfg)
 
 
+def device_clock(device: str) -> Callable[[], float]:
+    """The clock of buv's rows on ``device``: this thread's CPU time on the CPU, the wall clock
+    after a synchronisation on a CUDA device (see the module docstring)."""
+    if torch.device(device).type != "cuda":
+        return time.thread_time
+
+    def clock() -> float:
+        torch.cuda.synchronize()
+        return time.perf_counter()
+
+    return clock
+
+
 ROUNDS = 8  # chunks per row in ``alternated_rates``: the median of 8 is steady, the cost small
 
 
@@ -63,14 +81,7 @@ def alternated_rates(fns: dict[str, Callable[[], object]], seconds: float, devic
     ``seconds / rounds`` each (the chunk's call count set from one timed call after ``warmup``);
     per fn the median chunk's rate. The CPU's clock is this thread's CPU time; a CUDA device's
     the wall clock between synchronisations (see the module docstring)."""
-    cuda = torch.device(device).type == "cuda"
-
-    def clock() -> float:
-        if cuda:
-            torch.cuda.synchronize()
-            return time.perf_counter()
-        return time.thread_time()
-
+    clock = device_clock(device)
     calls = {}
     for name, fn in fns.items():
         for _ in range(warmup):
@@ -143,20 +154,64 @@ def update_rows(cfg, seconds: float, fill: int) -> dict[str, float | None]:
 
 
 def loop_rates(cfg_overrides: list[str], algo: str, frames: int) -> dict[str, float]:
-    """``buv.train.train`` for ``frames`` frames after the warm-up; updates/s and frames/s of
-    that window (the loop's own ``perf/*`` metrics, from ``metrics.csv``)."""
+    """``buv.train.train`` for ``frames`` frames after its warm-up: updates/s and frames/s on
+    ``device_clock`` (on the CPU this thread's CPU time: the loop runs in this thread, a
+    synchronous collector, one torch thread, no logger). Two runs of the same seed, one to the
+    first batch of updates after the warm-up and one ``frames`` further, each timed whole: the
+    rates are of the difference, so the set-up, the warm-up and that first batch (the same work
+    in both) drop out."""
     from buv.train import train
 
     base = train_config(algo, cfg_overrides)
-    init = base.collector.init_frames
-    cfg = train_config(algo, [*cfg_overrides, f"total_frames={init + frames}",
-                              f"logger.interval_frames={max(init, 1)}"])
-    with tempfile.TemporaryDirectory(prefix="buv-bench-") as run_dir:
-        train(cfg, run_dir)
-        with (Path(run_dir) / "metrics.csv").open(newline="") as f:
-            last = list(csv.DictReader(f))[-1]
-    return {"loop updates/s": float(last["perf/updates_fps"]),
-            "loop frames/s": float(last["perf/fps"])}
+    first = base.collector.init_frames + base.collector.frames_per_batch
+    clock = device_clock(base.device)
+    cpu, updates, done = [], [], []
+    for total in (first, first + frames):
+        cfg = train_config(algo, [*cfg_overrides, f"total_frames={total}"])
+        with tempfile.TemporaryDirectory(prefix="buv-bench-") as run_dir:
+            t0 = clock()
+            train(cfg, run_dir)
+            cpu.append(clock() - t0)
+            with (Path(run_dir) / "metrics.csv").open(newline="") as f:
+                last = list(csv.DictReader(f))[-1]
+        updates.append(float(last["perf/updates"]))
+        done.append(float(last["frames"]))
+    seconds = max(cpu[1] - cpu[0], 1e-9)
+    return {"loop updates/s": (updates[1] - updates[0]) / seconds,
+            "loop frames/s": (done[1] - done[0]) / seconds}
+
+
+PAIRS = 3  # loop / SB3 pairs per row in ``loop_and_sb3``: a median of 3, at 3x one pair's time
+
+
+def loop_and_sb3(cfg, overrides: list[str], frames: int, sb3_steps: int | None,
+                 pairs: int = PAIRS) -> dict:
+    """``loop_rates`` and SB3's updates/s (``buv.bench.sb3``, None without SB3 or the algorithm;
+    on the CPU, this thread's CPU time) measured in turn, ``pairs`` times: the row's rates are the
+    medians, ``x SB3`` the median of the pairs' ratios and ``x SB3 range`` their smallest and
+    largest, so that a slow spell of the machine moves one pair, not the verdict."""
+    from buv.bench.sb3 import sb3_class, sb3_model
+
+    algo = cfg.algo.name
+    model = None
+    if sb3_steps is not None and sb3_class(algo) is not None:
+        torch.set_num_threads(1)
+        warm = min(200, sb3_steps)
+        model = sb3_model(cfg, learning_starts=warm)
+        model.learn(warm + 5)  # fills the warm-up and runs the first updates
+    loop, sb3 = [], []
+    for _ in range(pairs):
+        loop.append(loop_rates(overrides, algo, frames))
+        if model is not None:
+            t0 = time.thread_time()
+            model.learn(sb3_steps, reset_num_timesteps=False)
+            sb3.append(sb3_steps / max(time.thread_time() - t0, 1e-9))
+    row = {k: statistics.median(r[k] for r in loop) for k in loop[0]}
+    ratios = [r["loop updates/s"] / s for r, s in zip(loop, sb3, strict=False)]
+    row.update({"SB3": statistics.median(sb3) if sb3 else None,
+                "x SB3": statistics.median(ratios) if ratios else None,
+                "x SB3 range": (min(ratios), max(ratios)) if ratios else None})
+    return row
 
 
 LOOP_OVERRIDES = ["logger=none", "logger.progress_bar=false", "eval.enabled=false",
@@ -164,7 +219,8 @@ LOOP_OVERRIDES = ["logger=none", "logger.progress_bar=false", "eval.enabled=fals
 
 
 def bench_train(algos: list[str], seconds: float, loop_frames: int, sb3_steps: int,
-                fill: int = 20_000, sb3: bool = True, overrides: list[str] = ()) -> list[dict]:
+                fill: int = 20_000, sb3: bool = True, overrides: list[str] = (),
+                pairs: int = PAIRS) -> list[dict]:
     """One row per algorithm, every figure measured in this process (see the module docstring);
     ``overrides`` (Hydra syntax) change ``make train``'s config for every row."""
     rows = []
@@ -172,12 +228,8 @@ def bench_train(algos: list[str], seconds: float, loop_frames: int, sb3_steps: i
         cfg = train_config(algo, [*LOOP_OVERRIDES, *overrides])
         row: dict = {"algo": algo, "batch": cfg.algo.batch_size}
         row.update(update_rows(cfg, seconds, fill))
-        row.update(loop_rates([*LOOP_OVERRIDES, *overrides], algo, loop_frames))
-        row["SB3"] = None
-        if sb3:
-            from buv.bench.sb3 import sb3_update_rate
-
-            row["SB3"] = sb3_update_rate(cfg, sb3_steps)
+        row.update(loop_and_sb3(cfg, [*LOOP_OVERRIDES, *overrides], loop_frames,
+                                sb3_steps if sb3 else None, pairs))
         rows.append(row)
     return rows
 
@@ -188,16 +240,17 @@ def _num(v, fmt="{:,.0f}") -> str:
 
 def format_train_rows(rows: list[dict]) -> str:
     lines = ["| algo | batch | floor upd/s | update upd/s | x floor | sample+update+prio upd/s "
-             "| loop upd/s | loop frames/s | SB3 upd/s | x SB3 |",
-             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+             "| loop upd/s | loop frames/s | SB3 upd/s | x SB3 | x SB3 range |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
         x_floor = None if r["floor"] is None else r["update"] / r["floor"]
-        x_sb3 = None if r["SB3"] is None else r["loop updates/s"] / r["SB3"]
+        spread = r["x SB3 range"]
+        spread = "n/a" if spread is None else f"{spread[0]:.2f}-{spread[1]:.2f}"
         lines.append(
             f"| {r['algo']} | {r['batch']} | {_num(r['floor'])} | {_num(r['update'])} | "
             f"{_num(x_floor, '{:.2f}')} | {_num(r['sample+update+prio'])} | "
             f"{_num(r['loop updates/s'])} | {_num(r['loop frames/s'])} | {_num(r['SB3'])} | "
-            f"{_num(x_sb3, '{:.2f}')} |")
+            f"{_num(r['x SB3'], '{:.2f}')} | {spread} |")
     return "\n".join(lines)
 
 
