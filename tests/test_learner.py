@@ -255,8 +255,11 @@ def test_entropy_terms_equal_torchrls_forward(algo, seed, env, transitions):
             assert torch.equal(got.losses[term], ref[key]), term
             grads = torch.autograd.grad(got.losses[term], params, allow_unused=True,
                                         retain_graph=True)
-            for a, b in zip(grads, ref_grads[term], strict=True):
-                assert (a is None and b is None) or torch.equal(a, b), term
+            for a, b, p in zip(grads, ref_grads[term], params, strict=True):
+                # an absent gradient is one of zeros (the learner sums the terms' backward):
+                # REDQ's targets off the graph, where forward's carry zeros to the actor
+                a, b = (torch.zeros_like(p) if g is None else g for g in (a, b))
+                assert torch.equal(a, b), term
     unweighted = batch.exclude("priority_weight")
     torch.manual_seed(11)
     assert not torch.equal(module.compute_terms(lm, unweighted, True).losses["critic"],

@@ -12,9 +12,13 @@ own parameter sets, subset draw, parameter concatenation, value estimator, dista
 weights and reductions. Its two vmapped calls are made as batched forwards on tensors: the actor
 under its stacked online and target parameters (``buv.models.stacked_forward``, the arithmetic
 vmap runs) with the draw of ``buv.algorithms.tanh_normal``, and the 22 critic evaluations by the
-ensemble's forward without the tensordicts around it. Values, gradients, ``|delta|`` and the
-generator's position are ``forward``'s bit for bit (``tests/test_learner.py``); an actor or critic
-those do not stand for keeps ``REDQLoss.forward`` itself.
+ensemble's forward without the tensordicts around it, in three calls where ``forward`` makes one
+over the parameter sets concatenated: the backward of that one call computes weight gradients
+for all 22 sets and input gradients through the two targets, of which no trained parameter gets
+anything (about a fifth of the update's matrix products, docs/performance.md). Values, gradients,
+``|delta|`` and the generator's position are ``forward``'s bit for bit (``tests/test_learner.py``;
+where ``forward``'s critic loss passes zeros to the actor through the targets, these pass none);
+an actor or critic those do not stand for keeps ``REDQLoss.forward`` itself.
 """
 
 from __future__ import annotations
@@ -101,15 +105,19 @@ def compute_terms(loss: REDQLoss, batch, update_actor: bool) -> LossTerms:
     obs, next_obs = batch.get(calls.observation), batch.get(("next", calls.observation))
     sample, log_prob = draw_from(*stacked_forward(calls.actor, params, torch.stack([obs, next_obs])))
     # the critics: the detached ensemble on pi(s), the subset's targets on pi(s'), the ensemble
-    # on (s, a), in one call over the parameter sets concatenated in that order
+    # on (s, a). forward makes them one call over the three parameter sets concatenated; here
+    # they are three, each set's products the same, so that the backward computes no weight
+    # gradient for the 12 sets without one and no input gradient through the targets (no trained
+    # parameter's gradient passes through them: their parameters and pi(s')'s are not trained)
     action = batch.get(loss.tensor_keys.action)
-    q = calls.critics(
-        loss._qvalue_params_cat(selected).get("module"),
-        torch.cat([obs.expand(n, *obs.shape), next_obs.expand(m, *next_obs.shape),
-                   obs.expand(n, *obs.shape)]),
-        torch.cat([sample[0].expand(n, *action.shape), sample[1].expand(m, *action.shape),
-                   action.expand(n, *action.shape)])).squeeze(-1)
-    q_actor, q_next, pred = q.split([n, m, n], dim=0)
+    q_actor = calls.critics(loss._cached_detach_qvalue_network_params.get("module"),
+                            obs.expand(n, *obs.shape), sample[0].expand(n, *action.shape))
+    with torch.no_grad():
+        q_next = calls.critics(selected.get("module"), next_obs.expand(m, *next_obs.shape),
+                               sample[1].expand(m, *action.shape))
+    pred = calls.critics(loss.qvalue_network_params.get("module"), obs.expand(n, *obs.shape),
+                         action.expand(n, *action.shape))
+    q_actor, q_next, pred = q_actor.squeeze(-1), q_next.squeeze(-1), pred.squeeze(-1)
     log_prob_actor, log_prob_next = log_prob.unbind(0)
     alpha = loss.alpha  # clamped to [min_alpha, max_alpha], no grad
     loss_actor = -(q_actor - alpha * log_prob_actor)
