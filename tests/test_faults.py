@@ -281,3 +281,37 @@ def test_the_second_signal_of_a_stop_is_remembered_whatever_it_turns_into():
     finally:
         loop._ABORTS.clear()
         signal.signal(signal.SIGINT, found)
+
+
+def test_a_checkpoint_holds_the_written_replay_rows_only_and_restores_the_buffer(tmp_path):
+    """``replay_state`` keeps the ``len(rb)`` rows written (TorchRL allocates the whole storage at
+    the first write; the rest is uninitialised memory, which made two identical runs'
+    checkpoints differ); through ``torch.save`` and a ``weights_only`` load into a fresh buffer
+    the rows, the priorities and the next sample are the original's."""
+    from tensordict import TensorDict
+
+    from buv.replay import make_replay_buffer
+    from buv.training.checkpoint import load_replay_state, replay_state
+
+    def buffer(seed):
+        return make_replay_buffer(batch_size=16, generator=torch.Generator().manual_seed(seed))
+
+    g = torch.Generator().manual_seed(0)
+    rb = buffer(0)
+    rb.extend(TensorDict({"observation": torch.randn(300, 6, generator=g),
+                          "next": {"reward": torch.randn(300, 1, generator=g)}}, [300]))
+    sample = rb.sample()
+    sample.set("td_error", torch.rand(16, generator=g))
+    rb.update_tensordict_priority(sample)
+    state = replay_state(rb)
+    rows = state["storage"]["_storage"]
+    assert {k: v.shape[0] for k, v in rows.items()} == {k: 300 for k in rows}
+    torch.save(state, tmp_path / "replay.pt")
+    restored = buffer(1)
+    load_replay_state(restored, torch.load(tmp_path / "replay.pt", weights_only=True))
+    assert len(restored) == 300 and len(restored.storage) == 300
+    assert torch.equal(restored.storage[:300]["observation"], rb.storage[:300]["observation"])
+    a, b = rb.sample(), restored.sample()
+    assert torch.equal(a["index"], b["index"]) and torch.equal(a["priority_weight"],
+                                                                b["priority_weight"])
+    assert torch.equal(a["next", "reward"], b["next", "reward"])

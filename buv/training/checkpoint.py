@@ -15,9 +15,11 @@ truncated or foreign file raises ``CheckpointError`` naming it.
 
 from __future__ import annotations
 
+import copy
 import os
 import shutil
 import tempfile
+from collections import OrderedDict
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -185,12 +187,18 @@ def load_env_state(env, state: dict[str, torch.Tensor]) -> None:
 
 # --- replay buffer --------------------------------------------------------------------------------
 def replay_state(rb) -> dict[str, Any]:
-    """Contents, writer cursor, sampler generator and, for PER, each transition's priority."""
+    """Contents, writer cursor, sampler generator and, for PER, each transition's priority.
+
+    Of the storage only the ``len(rb)`` rows written so far: the rest of TorchRL's lazily
+    allocated storage is uninitialised memory, which made the bytes of two identical runs'
+    checkpoints differ (and an early checkpoint as large as a full buffer's)."""
     n = len(rb)
     out: dict[str, Any] = {"len": n, "writer": dict(rb._writer.state_dict()),
                            "rng": rb._rng.get_state() if rb._rng is not None else None}
     if n:
-        out["storage"] = rb.storage.state_dict()
+        storage = rb.storage.state_dict()
+        storage["_storage"] = _map_rows(storage["_storage"], lambda v: v[:n].clone())
+        out["storage"] = storage
     sampler = rb._sampler
     if isinstance(sampler, PrioritizedSampler) and n:
         idx = torch.arange(n)
@@ -200,9 +208,21 @@ def replay_state(rb) -> dict[str, Any]:
     return out
 
 
+def _map_rows(tensors: OrderedDict, fn) -> OrderedDict:
+    """``fn`` of each tensor of a TensorDict's state dict, keeping its ``_metadata`` (the batch
+    sizes, carried as ``nn.Module`` state dicts carry theirs)."""
+    out = OrderedDict((k, fn(v)) for k, v in tensors.items())
+    out._metadata = copy.copy(getattr(tensors, "_metadata", OrderedDict()))
+    return out
+
+
 def load_replay_state(rb, state: dict[str, Any]) -> None:
     if state["len"]:
-        rb.storage.load_state_dict(state["storage"])
+        storage = dict(state["storage"])
+        size = rb.storage.max_size  # the rows never written come back as zeros (never sampled)
+        storage["_storage"] = _map_rows(storage["_storage"], lambda v: torch.cat(
+            [v, v.new_zeros(size - v.shape[0], *v.shape[1:])]))
+        rb.storage.load_state_dict(storage)
     rb._writer.load_state_dict(state["writer"])
     if state["rng"] is not None:
         rb._rng.set_state(state["rng"])
