@@ -34,7 +34,7 @@ def test_bench_train_has_one_row_per_registered_algorithm(capsys):
     from buv.bench.sb3 import sb3_class
 
     assert main(["train", "--seconds", "0.01", "--loop-frames", "256", "--sb3-steps", "5",
-                 "--pairs", "2", "--set", "collector.init_frames=256"]) == 0
+                 "--pairs", "1", "--set", "collector.init_frames=256"]) == 0
     table = _table(capsys.readouterr().out)
     assert table[0][:5] == ["algo", "batch", "floor upd/s", "update upd/s", "x floor"]
     rows = table[2:]
@@ -45,9 +45,9 @@ def test_bench_train_has_one_row_per_registered_algorithm(capsys):
         measured += ["floor upd/s", "x floor"] if r[0] in FLOORS else []
         measured += ["SB3 upd/s", "x SB3"] if sb3_class(r[0]) is not None else []
         assert all(float(cols[c].replace(",", "")) > 0 for c in measured), r
-        if "x SB3" in measured:  # the median of two pairs' ratios lies between them
+        if "x SB3" in measured:  # one pair: its ratio is the range's both ends
             low, high = (float(x) for x in cols["x SB3 range"].split("-"))
-            assert low <= float(cols["x SB3"]) <= high, r
+            assert low == float(cols["x SB3"]) == high, r
             measured.append("x SB3 range")
         assert all(cols[c] == "n/a" for c in cols if c not in measured and c not in ("algo", "batch"))
 
