@@ -23,8 +23,8 @@ is the median chunk. Two wall-clock rates taken one after the other moved ``x fl
 between runs on a shared machine (docs/performance.md, "TorchRL's losses against their floors"):
 another process's time is not in this thread's CPU time, and a slow spell of the machine falls on
 every row of the round alike. The loop and SB3 rows are CPU time too, in turn (both run in this
-thread): measured once each, one after the other on the wall clock, they gave ``x SB3``
-1.47-1.64 for DDPG and 1.35-1.49 for SAC in three quiet runs of one day (docs/performance.md).
+thread): measured once each, one after the other on the wall clock, their ratio moved between
+quiet runs by as much as the goal's margin (docs/performance.md, "What the ``train`` columns are").
 On a GPU (``--set device=cuda``) buv's rows are timed by the wall clock between two
 synchronisations, since the CPU's time says nothing of the kernels'.
 """
@@ -207,7 +207,7 @@ def loop_and_sb3(cfg, overrides: list[str], frames: int, sb3_steps: int | None,
             model.learn(sb3_steps, reset_num_timesteps=False)
             sb3.append(sb3_steps / max(time.thread_time() - t0, 1e-9))
     row = {k: statistics.median(r[k] for r in loop) for k in loop[0]}
-    ratios = [r["loop updates/s"] / s for r, s in zip(loop, sb3, strict=False)]
+    ratios = [r["loop updates/s"] / s for r, s in zip(loop, sb3, strict=True)] if sb3 else []
     row.update({"SB3": statistics.median(sb3) if sb3 else None,
                 "x SB3": statistics.median(ratios) if ratios else None,
                 "x SB3 range": (min(ratios), max(ratios)) if ratios else None})

@@ -8,14 +8,14 @@ here, not an algorithm knob. ``REDQLoss`` writes ``delta^2`` (max over the ensem
 torch's global generator, which ``python -m buv.train`` seeds from the run's seed.
 
 The terms are ``REDQLoss.forward``'s, computed by ``compute_terms`` in its order with the loss's
-own parameter sets, subset draw, parameter concatenation, value estimator, distance, temperature,
-weights and reductions. Its two vmapped calls are made as batched forwards on tensors: the actor
+own parameter sets, subset draw, value estimator, distance, temperature, weights and
+reductions. Its two vmapped calls are made as batched forwards on tensors: the actor
 under its stacked online and target parameters (``buv.models.stacked_forward``, the arithmetic
 vmap runs) with the draw of ``buv.algorithms.tanh_normal``, and the 22 critic evaluations by the
 ensemble's forward without the tensordicts around it, in three calls where ``forward`` makes one
 over the parameter sets concatenated: the backward of that one call computes weight gradients
 for all 22 sets and input gradients through the two targets, of which no trained parameter gets
-anything (about a fifth of the update's matrix products, docs/performance.md). Values, gradients,
+anything (its cost: docs/performance.md, "REDQ's critics by parameter set"). Values, gradients,
 ``|delta|`` and the generator's position are ``forward``'s bit for bit (``tests/test_learner.py``;
 where ``forward``'s critic loss passes zeros to the actor through the targets, these pass none);
 an actor or critic those do not stand for keeps ``REDQLoss.forward`` itself.
