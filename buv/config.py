@@ -45,6 +45,7 @@ DEVICES = re.compile(r"^(cpu|cuda(:\d+)?|mps)$")
 INIT_POLICIES = ("random", "pid")  # buv.training.collect.WarmupPolicy's modes
 LOGGER_BACKENDS = ("wandb", "csv", "tensorboard", "none")  # buv.training.logging.make_logger's
 WANDB_MODES = ("offline", "online", "disabled")
+SELECTIONS = ("steps", "reward")  # buv.evaluation.selection_score's orders after the success rate
 
 
 
@@ -78,11 +79,17 @@ class EvalConfig:
     validation_starts: int = 16  # episodes of the validation set (one vehicle each, run at once)
     hold_min: float = 0.95  # success needs this hold fraction (steps in tolerance from the first reach on)
     pid_baseline: bool = True  # also evaluate the PID supervisor once on the same set (logged as pid/*)
+    # best.pt's order after the validation success rate: "steps" = fewer control steps, then the
+    # mean cumulative reward (on a static target, reaching sooner is the reward); "reward" = the
+    # mean cumulative reward (on a mixture of targets the steps to first reach say little about
+    # tracking a moving one, which the reward does)
+    selection: str = "steps"
 
     def validate(self, prefix: str = "eval") -> None:
         integer(join(prefix, "interval_frames"), self.interval_frames, 1)
         integer(join(prefix, "validation_starts"), self.validation_starts, 1)
         number(join(prefix, "hold_min"), self.hold_min, 0, 1)
+        choice(join(prefix, "selection"), self.selection, SELECTIONS)
 
 
 @dataclass

@@ -68,6 +68,7 @@ from tensordict import TensorDictBase
 from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+from buv.config import SELECTIONS
 from buv.envs import EnvConfig, env_config, make_env
 from buv.sim.frames import world_to_body
 
@@ -319,13 +320,19 @@ def summarize(metrics: dict[str, torch.Tensor], confidence: float = 0.95) -> dic
             for k, v in out.items()}
 
 
-def selection_score(metrics: dict[str, torch.Tensor]) -> tuple[float, float, float]:
-    """The order ``best.pt`` is kept by (larger is better): success rate, then fewer control
-    steps -- an unreached episode counted at its length, the least it would have needed (this
-    imputation ranks; it is never reported) -- then the mean cumulative reward."""
+def selection_score(metrics: dict[str, torch.Tensor], by: str = "steps") -> tuple[float, ...]:
+    """The order ``best.pt`` is kept by (larger is better; ``eval.selection``): the success rate,
+    then with ``by="steps"`` fewer control steps -- an unreached episode counted at its length, the
+    least it would have needed (this imputation ranks; it is never reported) -- then the mean
+    cumulative reward; with ``by="reward"`` the mean cumulative reward alone."""
+    success = float(metrics["success"].float().mean())
+    reward = float(metrics["cumulative_reward"].mean())
+    if by == "reward":
+        return success, reward
+    if by != "steps":
+        raise ValueError(f"selection by={by!r}: one of {SELECTIONS}")
     steps = torch.where(metrics["reached"], metrics["control_steps"], metrics["length"].float())
-    return (float(metrics["success"].float().mean()), -float(steps.mean()),
-            float(metrics["cumulative_reward"].mean()))
+    return success, -float(steps.mean()), reward
 
 
 def beats(metrics: dict[str, torch.Tensor], baseline: dict[str, torch.Tensor]) -> torch.Tensor:

@@ -158,6 +158,7 @@ def test_command_line_overrides_beat_the_preset():
     ("logger.mode=sometimes", "logger.mode"),
     ("device=gpu", "device"),
     ("eval.hold_min=1.5", "eval.hold_min"),
+    ("eval.selection=success", "eval.selection"),
 ])
 def test_bad_value_fails_with_a_message_naming_the_key(override, key):
     with pytest.raises(ConfigError) as err:

@@ -107,6 +107,26 @@ def test_wilson_interval_against_the_formula():
     assert all(math.isnan(v) for v in evaluation.wilson_interval(0, 0))
 
 
+def test_selection_orders_by_success_then_steps_or_reward():
+    def val(success, steps, reward):  # one validation set's metrics; NaN steps = never reached
+        steps = torch.tensor(steps)
+        return {"success": torch.tensor(success), "reached": ~steps.isnan(), "control_steps": steps,
+                "length": torch.full_like(steps, 100.0), "cumulative_reward": torch.tensor(reward)}
+
+    quick = val([True, False], [20.0, 30.0], [150.0, 90.0])  # reaches sooner, collects less
+    steady = val([True, False], [22.0, 31.0], [152.0, 96.0])
+    never = val([True, False], [20.0, math.nan], [150.0, 20.0])  # counted at its length: 100
+    better = val([True, True], [40.0, 40.0], [10.0, 10.0])
+    for by in ("steps", "reward"):
+        assert evaluation.selection_score(better, by) > evaluation.selection_score(steady, by)
+    assert evaluation.selection_score(quick) == (0.5, -25.0, 120.0)
+    assert evaluation.selection_score(quick) > evaluation.selection_score(steady)
+    assert evaluation.selection_score(quick, "reward") < evaluation.selection_score(steady, "reward")
+    assert evaluation.selection_score(never) == (0.5, -60.0, 85.0)
+    with pytest.raises(ValueError, match="by='success'"):
+        evaluation.selection_score(quick, "success")
+
+
 def test_rollout_freezes_finished_episodes_and_counts_the_lost():
     """A spinning policy loses the target: each episode ends at its own step, its records after
     that repeat its last step, and it is lost, unreached and censored."""

@@ -206,7 +206,7 @@ def train(cfg: TrainConfig, run_dir: str | Path, checkpoint: dict | None = None,
                     logger.log(metrics, step=frames)
                     log.info("eval @ %d frames (%.0f s): %s", frames, counters["wall_time"],
                              evaluation.summary_line(evaluation.summarize(val)))
-                    score = list(evaluation.selection_score(val))  # model selection: validation set
+                    score = list(evaluation.selection_score(val, cfg.eval.selection))  # on the validation set
                     if counters["best_score"] is None or score > list(counters["best_score"]):
                         counters["best_score"] = score
                         save(BEST, eval=metrics)
