@@ -1,6 +1,6 @@
 # @package _global_
-# experiment=robust with a residual action space (ours; issue 19's levers L4, L7, L9, L18, L19 and
-# L31, docs/performance.md, "A policy for every scenario"): the PID of eq. 17 acts on every step
+# experiment=robust with a residual action space (ours; issue 19's levers L4, L7, L9, L18, L19, L31
+# and L42, docs/performance.md, "A policy for every scenario"): the PID of eq. 17 acts on every step
 # inside the env and the agent learns a correction to its fin commands, here with CrossQ and the
 # full range (L31): the correction may move each fin command anywhere in [-1, 1] where the PID
 # is not saturated; the actor's output layer starts at zero, so the untrained policy is the PID
@@ -38,3 +38,6 @@ env:
       d_r: 19.2
 model:
   zero_actor_output: true   # the untrained correction is 0: best.pt's first candidates are the PID
+eval:
+  selection: reward         # L42: best.pt by validation success, then reward; fewer steps to the first
+                            # reach kept an early, worse correction on one seed of five
