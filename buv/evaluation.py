@@ -320,7 +320,7 @@ def summarize(metrics: dict[str, torch.Tensor], confidence: float = 0.95) -> dic
             for k, v in out.items()}
 
 
-def selection_score(metrics: dict[str, torch.Tensor], by: str = "steps") -> tuple[float, ...]:
+def selection_score(metrics: dict[str, torch.Tensor], by: str) -> tuple[float, ...]:
     """The order ``best.pt`` is kept by (larger is better; ``eval.selection``): the success rate,
     then with ``by="steps"`` fewer control steps -- an unreached episode counted at its length, the
     least it would have needed (this imputation ranks; it is never reported) -- then the mean

@@ -119,10 +119,10 @@ def test_selection_orders_by_success_then_steps_or_reward():
     better = val([True, True], [40.0, 40.0], [10.0, 10.0])
     for by in ("steps", "reward"):
         assert evaluation.selection_score(better, by) > evaluation.selection_score(steady, by)
-    assert evaluation.selection_score(quick) == (0.5, -25.0, 120.0)
-    assert evaluation.selection_score(quick) > evaluation.selection_score(steady)
+    assert evaluation.selection_score(quick, "steps") == (0.5, -25.0, 120.0)
+    assert evaluation.selection_score(quick, "steps") > evaluation.selection_score(steady, "steps")
     assert evaluation.selection_score(quick, "reward") < evaluation.selection_score(steady, "reward")
-    assert evaluation.selection_score(never) == (0.5, -60.0, 85.0)
+    assert evaluation.selection_score(never, "steps") == (0.5, -60.0, 85.0)
     with pytest.raises(ValueError, match="by='success'"):
         evaluation.selection_score(quick, "success")
 

@@ -65,7 +65,7 @@ def test_best_pt_is_kept_by_the_configured_selection(tmp_path, monkeypatch):
     from buv import evaluation
 
     seen, score = [], evaluation.selection_score
-    monkeypatch.setattr(evaluation, "selection_score", lambda m, by="steps": seen.append(by) or score(m, by))
+    monkeypatch.setattr(evaluation, "selection_score", lambda m, by: seen.append(by) or score(m, by))
     buv.train_policy([*TINY, "eval.selection=reward"], tmp_path / "run")
     assert seen == ["reward", "reward"]  # the evaluations at 128 and 256 frames
     best = torch.load(tmp_path / "run" / "checkpoints" / "best.pt", weights_only=True)
