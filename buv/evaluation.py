@@ -68,7 +68,6 @@ from tensordict import TensorDictBase
 from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from buv.config import SELECTIONS
 from buv.envs import EnvConfig, env_config, make_env
 from buv.sim.frames import world_to_body
 
@@ -330,7 +329,7 @@ def selection_score(metrics: dict[str, torch.Tensor], by: str) -> tuple[float, .
     if by == "reward":
         return success, reward
     if by != "steps":
-        raise ValueError(f"selection by={by!r}: one of {SELECTIONS}")
+        raise ValueError(f"selection by={by!r}: 'steps' or 'reward' (eval.selection)")
     steps = torch.where(metrics["reached"], metrics["control_steps"], metrics["length"].float())
     return success, -float(steps.mean()), reward
 
