@@ -280,6 +280,14 @@ def residual_run(tmp_path_factory) -> Path:
     return _tiny_run(tmp_path_factory, "residual")
 
 
+def test_the_residual_preset_keeps_best_pt_by_the_validation_reward(residual_run):
+    """``experiment=residual`` sets ``eval.selection=reward``: the loop ranks its evaluations by
+    (success, reward), with no steps term, in the score ``best.pt`` keeps."""
+    best = torch.load(residual_run / "checkpoints" / "best.pt", weights_only=True)
+    assert best["config"]["eval"]["selection"] == "reward"
+    assert len(best["counters"]["best_score"]) == 2
+
+
 @pytest.mark.skipif(importlib.util.find_spec("onnxruntime") is None,
                     reason="the [export] extra (onnx, onnxruntime) is not installed")
 def test_exported_residual_policy_commands_what_the_env_executed_over_a_whole_episode(

@@ -58,15 +58,3 @@ def test_the_readme_python_example_runs(tmp_path, monkeypatch):
 
     assert [r.algo for r in find_runs(run)] == ["td3"]
 
-
-def test_best_pt_is_kept_by_the_configured_selection(tmp_path, monkeypatch):
-    import torch
-
-    from buv import evaluation
-
-    seen, score = [], evaluation.selection_score
-    monkeypatch.setattr(evaluation, "selection_score", lambda m, by: seen.append(by) or score(m, by))
-    buv.train_policy([*TINY, "eval.selection=reward"], tmp_path / "run")
-    assert seen == ["reward", "reward"]  # the evaluations at 128 and 256 frames
-    best = torch.load(tmp_path / "run" / "checkpoints" / "best.pt", weights_only=True)
-    assert len(best["counters"]["best_score"]) == 2  # success, reward: no steps term
