@@ -57,4 +57,3 @@ def test_the_readme_python_example_runs(tmp_path, monkeypatch):
     from buv.report.runs import find_runs  # buv-report takes the run
 
     assert [r.algo for r in find_runs(run)] == ["td3"]
-
