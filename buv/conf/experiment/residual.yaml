@@ -1,10 +1,10 @@
 # @package _global_
-# experiment=robust with a residual action space (ours; issue 19's levers L4, L7, L9, L18, L19, L31
-# and L42, docs/performance.md, "A policy for every scenario"): the PID of eq. 17 acts on every step
+# experiment=robust with a residual action space (ours; issue 19's levers L4, L7, L9, L18, L19, L31,
+# L42 and L51, docs/performance.md, "A policy for every scenario"): the PID of eq. 17 acts on every step
 # inside the env and the agent learns a correction to its fin commands, here with CrossQ and the
 # full range (L31): the correction may move each fin command anywhere in [-1, 1] where the PID
 # is not saturated; the actor's output layer starts at zero, so the untrained policy is the PID
-# exactly and learns what the PID lacks on a moving target or under a push. The PID inside is not
+# exactly and learns what to add. The PID inside is not
 # the tuned default (tuned on the static target) but the per-loop retune that
 # buv.experiments.pid_family chose on the validation stream for Section VII's conditions
 # (docs/results/pid_family): surge P and D x1.25, yaw P and D x2 (PIDConfig's 21.6, 44.4, 5.04,
@@ -13,7 +13,11 @@
 # from the target) it drives flat out, as the PID does. The correction costs its squared size in
 # the training reward, so where it buys nothing it shrinks toward the PID's command (evaluations
 # report eq. 7's reward, without the cost). No supervision (the PID is in every action already)
-# and random warm-up actions, which here are corrections around the PID.
+# and random warm-up actions, which here are corrections around the PID. Trained on static and
+# line targets, 3 : 1, no random walk (L51): on robust's mixture (1 : 1 : 1) the correction held
+# the static target no better than its PID; on the static target alone (L50) it reaches and holds
+# it sooner but follows the line worse than its PID; with the random walk back (L52) the static
+# target fell back to robust's mixture's.
 #   python -m buv.train experiment=residual seed=0
 #   python -m buv.eval checkpoint=runs/<date>/<time> controller=both scenarios=all
 # Chosen on the training validation stream and a validation evaluation (eval seed 1), never on
@@ -25,6 +29,9 @@ defaults:
   - override /supervision: none
 
 env:
+  task:
+    target:
+      mixture: [3.0, 1.0, 0.0]  # static, line, random_walk (L51; robust's task=mixture, its speeds)
   residual:
     enabled: true
     scale: 1.0              # the correction's range (L31, with CrossQ); with DDPG 0.1 (L19) left the policy
