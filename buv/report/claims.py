@@ -451,8 +451,8 @@ def _section7(root: Path, seed: int, first: int) -> list[Claim]:
              "the paper's static-trained policy (Fig. 7's DDPG + PID arm); held-out random "
              "starts per target, 400 steps, shaping off; reward, PID -> policy"),
             ("residual", "(ours) The same for the PID plus a learned correction",
-             "`experiment=residual` (trained with CrossQ on a mixture of static and moving "
-             "targets; inside the env a PID retuned for them, `pid_family`'s choice on the "
+             "`experiment=residual` (trained with CrossQ on static and line targets, 3 : 1; "
+             "inside the env a PID retuned for the moving targets, `pid_family`'s choice on the "
              "validation stream, to which the policy adds a correction of up to the whole fin "
              "range); the same episodes")):
         if not (root / "section7" / sub / "study.json").is_file():
