@@ -282,11 +282,16 @@ def residual_run(tmp_path_factory) -> Path:
 
 def test_the_residual_preset_keeps_best_pt_by_the_validation_reward(residual_run):
     """``experiment=residual`` sets ``eval.selection=reward``: the loop ranks its evaluations by
-    (success, reward), with no steps term, in the score ``best.pt`` keeps. It trains on static and
-    line targets 3 : 1 and no random walk (lever L51), on robust's mixture task and speeds."""
+    (success, reward), with no steps term, in the score ``best.pt`` keeps."""
     best = torch.load(residual_run / "checkpoints" / "best.pt", weights_only=True)
     assert best["config"]["eval"]["selection"] == "reward"
     assert len(best["counters"]["best_score"]) == 2
+
+
+def test_the_residual_preset_trains_on_static_and_line_targets_three_to_one(residual_run):
+    """``experiment=residual`` keeps robust's mixture task and speeds with the weights of lever
+    L51: static and line targets 3 : 1, no random walk."""
+    best = torch.load(residual_run / "checkpoints" / "best.pt", weights_only=True)
     target = best["config"]["env"]["task"]["target"]
     assert (target["kind"], target["mixture"]) == ("mixture", [3.0, 1.0, 0.0])
     assert (target["speed_min"], target["speed"]) == (0.01, 0.05)
