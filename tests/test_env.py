@@ -263,6 +263,51 @@ def test_fused_step_is_bitwise_the_transforms_one(case):
         assert torch.equal(a[key], b[key]), key
 
 
+def _reset_some(env, mask, steps=3, seed=5):
+    """A few random steps, then ``maybe_reset`` with ``mask`` [N] marked done: the running
+    entries before and the tensordict it returns."""
+    g = torch.Generator().manual_seed(seed)
+    td = env.reset()
+    for _ in range(steps):
+        td.set("action", torch.rand(*env.batch_size, 2, generator=g) * 2 - 1)
+        _, td = env.step_and_maybe_reset(td)
+    before = td.clone()
+    return before, env.maybe_reset(td.set("done", mask[:, None].clone()))
+
+
+PARTIAL = torch.tensor([True, False, False, True, False])
+
+
+def test_partial_reset_in_one_call_is_torchrls_reset_and_merge(monkeypatch):
+    """``maybe_reset`` of the fused env (the new rows computed and merged in the base env's
+    reset call) gives, bit for bit, TorchRL's ``reset`` then merge (``fused=False``), and the
+    episodes after it too."""
+    from buv.envs.tracking import BUVTrackingEnv
+
+    merged = []
+    reset_entries = BUVTrackingEnv.reset_entries
+
+    def spy(self, mask, post=False, prev=None):
+        merged.append(prev is not None)
+        return reset_entries(self, mask, post, prev)
+
+    monkeypatch.setattr(BUVTrackingEnv, "reset_entries", spy)
+    ec = {"task": {"max_steps": 7}}
+    runs = []
+    for fused in (True, False):
+        env = buv.make_env(5, seed=3, fused=fused, **ec)
+        before, after = _reset_some(env, PARTIAL)
+        assert set(after.keys()) == set(before.keys()) - {"_reset"}
+        runs.append((after, _collect(env, steps=12)))
+    assert merged.count(True) == 1  # the fused env's partial reset, and only it
+    (a, a_next), (b, b_next) = runs
+    for x, y in ((a, b), (a_next, b_next)):
+        assert set(x.keys(True, True)) == set(y.keys(True, True))
+        for key in x.keys(True, True):
+            assert torch.equal(x[key], y[key]), key
+    assert (a["action"][PARTIAL] == 0).all() and (a["step_count"][PARTIAL] == 0).all()
+
+
 def test_a_transform_appended_after_make_env_runs_in_the_fused_step():
     """The fused step rebuilds itself when the transforms change: an appended transform runs."""
     from torchrl.envs import RewardScaling
@@ -294,11 +339,18 @@ def test_compiled_fused_step_matches_the_eager_env():
     torch.compile give the eager env's rollout to float tolerance (inductor's kernels round
     differently, so not bitwise) and the same flags."""
     ec = {"task": {"max_steps": 6}}
-    eager = _collect(buv.make_env(4, seed=1, fused=False, **ec), steps=15)
-    compiled = _collect(buv.make_env(4, seed=1, sim={"compile": True}, **ec), steps=15)
-    for key in eager.keys(True, True):
-        if eager[key].dtype.is_floating_point:
-            torch.testing.assert_close(compiled[key], eager[key], rtol=1e-4, atol=1e-4,
-                                       msg=str(key))
-        else:
-            assert torch.equal(compiled[key], eager[key]), key
+    eager_env = buv.make_env(5, seed=1, fused=False, **ec)
+    compiled_env = buv.make_env(5, seed=1, sim={"compile": True}, **ec)
+    eager, compiled = _collect(eager_env, steps=15), _collect(compiled_env, steps=15)
+    # A partial reset: the compiled reset computes the new rows and merges them in one graph.
+    (_, eager_reset), (before, compiled_reset) = (_reset_some(e, PARTIAL)
+                                                  for e in (eager_env, compiled_env))
+    for key in before.keys():
+        assert torch.equal(compiled_reset[key][~PARTIAL], before[key][~PARTIAL]), key
+    for got, want in ((compiled, eager), (compiled_reset, eager_reset)):
+        for key in want.keys(True, True):
+            if want[key].dtype.is_floating_point:
+                torch.testing.assert_close(got[key], want[key], rtol=1e-4, atol=1e-4,
+                                           msg=str(key))
+            else:
+                assert torch.equal(got[key], want[key]), key

@@ -10,7 +10,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.envs import Compose, RewardSum, Transform, TransformedEnv
 
 from buv.envs.config import EnvConfig, env_config
-from buv.envs.tracking import BUVTrackingEnv
+from buv.envs.tracking import BUVTrackingEnv, merge_rows
 from buv.seeding import RunSeeds
 from buv.transforms import (
     ControlDisturbance,
@@ -123,9 +123,12 @@ class TrackingEnv(TransformedEnv):
     TorchRL's generic path. ``fused=False`` (``make_env(fused=False)``) takes it always.
 
     A partial reset merges the reset vehicles' rows into the running tensordict with one
-    ``torch.where`` per entry -- what TorchRL's generic merge (``TensorDict.where(..., pad=0)``)
-    computes, without its per-key bookkeeping. At large N a few vehicles end on almost every step,
-    so this merge runs on almost every step."""
+    ``torch.where`` per entry (``merge_rows``) -- what TorchRL's generic merge
+    (``TensorDict.where(..., pad=0)``) computes, without its per-key bookkeeping; in
+    ``maybe_reset`` (the collector's and ``rollout``'s call) the base env's reset computes the
+    new rows and merges them in one call, under ``torch.compile`` one graph with the
+    observation. At large N a few vehicles end on almost every step, so this merge runs on almost
+    every step."""
 
     _fused: FusedMDP | None = None
     _suffix: tuple = ()
@@ -199,6 +202,25 @@ class TrackingEnv(TransformedEnv):
                 tensordict_reset = t._reset(tensordict, tensordict_reset)
         return tensordict_reset
 
+    def maybe_reset(self, tensordict: TensorDictBase) -> TensorDictBase:
+        """TorchRL's ``maybe_reset`` (reset where done, keep the other rows), with the fused
+        step's reset computing the new rows and merging them into ``tensordict``'s in one call
+        (``BUVTrackingEnv.reset_entries(prev=...)``: one compiled graph with ``sim.compile``).
+        A reset of every vehicle, transforms after the fused ones or nested entries take
+        TorchRL's path (``reset``, then ``_reset_proc_data``'s merge)."""
+        fused = self._current_fused()
+        if (fused is None or self._suffix or type(tensordict) is not TensorDict
+                or self.reset_keys != ["_reset"]):
+            return super().maybe_reset(tensordict)
+        if not self.any_done(tensordict):
+            return tensordict
+        reset = tensordict.get("_reset").reshape(self.batch_size)
+        prev = {k: v for k, v in tensordict.items() if k != "_reset"}
+        if bool(reset.all()) or any(isinstance(v, TensorDictBase) for v in prev.values()):
+            return super().maybe_reset(tensordict)
+        return TensorDict(self.base_env.reset_entries(reset, post=True, prev=prev),
+                          batch_size=self.batch_size, device=self.device)
+
     def _reset_proc_data(self, tensordict, tensordict_reset):
         reset = None if tensordict is None else tensordict.get("_reset", None)
         if (reset is None or self.reset_keys != ["_reset"] or type(tensordict) is not TensorDict
@@ -209,54 +231,31 @@ class TrackingEnv(TransformedEnv):
         return merge_reset_rows(tensordict, tensordict_reset, reset.reshape(tensordict.batch_size))
 
 
-def _where_rows(reset: torch.Tensor, new: list[torch.Tensor],
-                old: list[torch.Tensor]) -> list[torch.Tensor]:
-    """``torch.where(reset, new, old)`` per pair, ``reset`` [*batch] over each entry's trailing
-    dims. The condition is materialised once per trailing shape: broadcast along an entry's last
-    dim (an [N, 3] pose), ``torch.where`` falls off its vectorised loop and costs ~6x."""
-    nd = reset.ndim
-    conds: dict[tuple, torch.Tensor] = {}
-    out = []
-    for n, o in zip(new, old, strict=True):
-        trail = tuple(o.shape[nd:])
-        cond = conds.get(trail)
-        if cond is None:
-            cond = reset.reshape(*reset.shape, *(1,) * len(trail))
-            if any(d != 1 for d in trail):
-                cond = cond.expand(o.shape).contiguous()
-            conds[trail] = cond
-        out.append(torch.where(cond, n, o))
-    return out
-
-
 def merge_reset_rows(td: TensorDict, td_reset: TensorDictBase, reset: torch.Tensor) -> TensorDict:
     """``td`` with the rows where ``reset`` [*batch] holds taken from ``td_reset``, in place of
     ``td``'s entries (``td.where(~reset, other=td_reset, out=td, pad=0)``: an entry only one side
-    has is zero on the other side's rows)."""
+    has is zero on the other side's rows; ``merge_rows`` for the tensors)."""
     if bool(reset.all()):
         return td.update(td_reset)
-    nd = reset.ndim
-    missing = set(td_reset.keys())
-    keys, news, olds = [], [], []
+    old, new = {}, {}
     for key in list(td.keys()):
-        old, new = td._get_str(key, None), td_reset._get_str(key, None)
-        missing.discard(key)
-        if isinstance(old, TensorDictBase) or isinstance(new, TensorDictBase):
-            val = old.where(~reset, other=old.empty() if new is None else new, pad=0)
-        elif new is not None:
-            keys.append(key), news.append(new), olds.append(old)
-            continue
+        val, other = td._get_str(key, None), td_reset._get_str(key, None)
+        if isinstance(val, TensorDictBase) or isinstance(other, TensorDictBase):
+            val = val.where(~reset, other=val.empty() if other is None else other, pad=0)
+            td._set_str(key, val, inplace=False, validated=True)
         else:
-            val = old.masked_fill(reset.reshape(*reset.shape, *(1,) * (old.ndim - nd)), 0)
-        td._set_str(key, val, inplace=False, validated=True)
-    for key, val in zip(keys, _where_rows(reset, news, olds), strict=True):
-        td._set_str(key, val, inplace=False, validated=True)
-    for key in missing:
-        new = td_reset._get_str(key, None)
-        if isinstance(new, TensorDictBase):
-            val = new.where(reset, other=new.empty(), pad=0)
-        else:
-            val = new.masked_fill(~reset.reshape(*reset.shape, *(1,) * (new.ndim - nd)), 0)
+            old[key] = val
+            if other is not None:
+                new[key] = other
+    for key in td_reset.keys():
+        if key not in td.keys():
+            val = td_reset._get_str(key, None)
+            if isinstance(val, TensorDictBase):
+                td._set_str(key, val.where(reset, other=val.empty(), pad=0), inplace=False,
+                            validated=True)
+            else:
+                new[key] = val
+    for key, val in merge_rows(reset, new, old).items():
         td._set_str(key, val, inplace=False, validated=True)
     return td
 

@@ -190,10 +190,13 @@ class BUVTrackingEnv(EnvBase):
         mask = None if tensordict is None else tensordict.get("_reset", None)
         return TensorDict(self.reset_entries(mask), batch_size=self.batch_size, device=self.device)
 
-    def reset_entries(self, mask: torch.Tensor | None,
-                      post: bool = False) -> dict[str, torch.Tensor]:
+    def reset_entries(self, mask: torch.Tensor | None, post: bool = False,
+                      prev: dict[str, torch.Tensor] | None = None) -> dict[str, torch.Tensor]:
         """``_reset`` as a dict of entries (``mask``: the vehicles to reset, None for all), for a
-        caller that builds its tensordict once; ``post``: with ``set_post``'s function run."""
+        caller that builds its tensordict once; ``post``: with ``set_post``'s function run.
+        ``prev`` (the running entries of a partial reset) merges them in, in the same call: the
+        rows not reset are ``prev``'s, an entry only one side has is zero on the other's rows
+        (TorchRL's merge of a partial reset, ``TensorDict.where(..., pad=0)``)."""
         n = self.num_envs
         if mask is None:
             mask = torch.ones(n, dtype=torch.bool, device=self.device)
@@ -210,7 +213,7 @@ class BUVTrackingEnv(EnvBase):
         fn = self._outputs_fns["post" if post else "plain"][1]
         pos = self.sim.target.pos
         return fn(self.sim.state, pos, pos.T.contiguous(), self.fin_command, self.step_count,
-                  self.time_out_of_view)
+                  self.time_out_of_view, prev, None if prev is None else mask)
 
     def _validate_action(self, action: torch.Tensor) -> None:
         if action.shape != (self.num_envs, 2):
@@ -304,13 +307,39 @@ def _step_outputs(state, target_pos, target_rows, action, cmd, step_count, time_
     return ok, (out if post is None else post(prev, out))
 
 
-def _reset_outputs(state, target_pos, target_rows, fin_command, step_count, time_out_of_view, *,
-                   p_c, tol, camera, false, post):
-    """What a reset reports once the plant is reset: the entries."""
+def _reset_outputs(state, target_pos, target_rows, fin_command, step_count, time_out_of_view,
+                   prev, mask, *, p_c, tol, camera, false, post):
+    """What a reset reports once the plant is reset: the entries, merged into ``prev``'s rows
+    that ``mask`` [N] does not reset when ``prev`` is given (``reset_entries``)."""
     out = _observation(state, target_pos, target_rows, fin_command, step_count,
                        time_out_of_view, p_c, tol, camera)
     out.update(done=false.clone(), terminated=false.clone(), truncated=false.clone())
-    return out if post is None else post(out)
+    out = out if post is None else post(out)
+    return out if prev is None else merge_rows(mask, out, prev)
+
+
+def merge_rows(reset: torch.Tensor, new: dict[str, torch.Tensor],
+               old: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """``new``'s rows where ``reset`` [*batch] holds, ``old``'s elsewhere, entry by entry (``old``'s
+    keys first); an entry only one side has is zero on the other side's rows: TorchRL's merge of a
+    partial reset (``TensorDict.where(~reset, other=new, pad=0)``). The condition is materialised
+    once per trailing shape: broadcast along an entry's last dim (an [N, 3] pose), eager
+    ``torch.where`` falls off its vectorised loop and costs ~6x."""
+    nd, conds, out = reset.ndim, {}, {}
+
+    def cond(like: torch.Tensor) -> torch.Tensor:
+        trail = tuple(like.shape[nd:])
+        if trail not in conds:
+            c = reset.reshape(*reset.shape, *(1,) * len(trail))
+            conds[trail] = c.expand(like.shape).contiguous() if any(d != 1 for d in trail) else c
+        return conds[trail]
+
+    for key in {**old, **new}:
+        n, o = new.get(key), old.get(key)
+        out[key] = (o.masked_fill(cond(o), 0) if n is None else
+                    n.masked_fill(~cond(n), 0) if o is None else torch.where(cond(o), n, o))
+    return out
+
 
 def observe(state: torch.Tensor, target_pos: torch.Tensor, p_c: torch.Tensor, tol: float,
             camera) -> tuple[torch.Tensor, ...]:
