@@ -324,7 +324,7 @@ def merge_rows(reset: torch.Tensor, new: dict[str, torch.Tensor],
     keys first); an entry only one side has is zero on the other side's rows: TorchRL's merge of a
     partial reset (``TensorDict.where(~reset, other=new, pad=0)``). The condition is materialised
     once per trailing shape: broadcast along an entry's last dim (an [N, 3] pose), eager
-    ``torch.where`` falls off its vectorised loop and costs ~6x."""
+    ``torch.where`` falls off its vectorised loop."""
     nd, conds, out = reset.ndim, {}, {}
 
     def cond(like: torch.Tensor) -> torch.Tensor:
