@@ -337,10 +337,13 @@ def test_fused_step_keeps_torchrls_generic_path_for_presets():
 def test_compiled_fused_step_matches_the_eager_env():
     """``sim.compile``: the physics, the observation and the fused transforms under
     torch.compile give the eager env's rollout to float tolerance (inductor's kernels round
-    differently, so not bitwise) and the same flags."""
+    differently, so not bitwise) and the same flags. One RK4 substep per control step
+    (``control_dt = physics_dt``): the physics graph unrolls the substeps, and compiling five of
+    them took a third of this test's time."""
     ec = {"task": {"max_steps": 6}}
-    eager_env = buv.make_env(5, seed=1, fused=False, **ec)
-    compiled_env = buv.make_env(5, seed=1, sim={"compile": True}, **ec)
+    sim = {"control_dt": 0.05}
+    eager_env = buv.make_env(5, seed=1, fused=False, sim=sim, **ec)
+    compiled_env = buv.make_env(5, seed=1, sim={**sim, "compile": True}, **ec)
     eager, compiled = _collect(eager_env, steps=15), _collect(compiled_env, steps=15)
     # A partial reset: the compiled reset computes the new rows and merges them in one graph.
     (_, eager_reset), (before, compiled_reset) = (_reset_some(e, PARTIAL)
