@@ -293,13 +293,22 @@ def test_partial_reset_in_one_call_is_torchrls_reset_and_merge(monkeypatch):
 
     monkeypatch.setattr(BUVTrackingEnv, "reset_entries", spy)
     ec = {"task": {"max_steps": 7}}
-    runs = []
+    runs, counts = [], []
     for fused in (True, False):
         env = buv.make_env(5, seed=3, fused=fused, **ec)
+        merged.clear()
         before, after = _reset_some(env, PARTIAL)
         assert set(after.keys()) == set(before.keys()) - {"_reset"}
-        runs.append((after, _collect(env, steps=12)))
-    assert merged.count(True) == 1  # the fused env's partial reset, and only it
+        # On from there: vehicles 0 and 3 now end 3 steps after the others, so partial resets
+        # follow.
+        g, td, steps = torch.Generator().manual_seed(9), after.clone(), []
+        for _ in range(12):
+            td.set("action", torch.rand(5, 2, generator=g) * 2 - 1)
+            step, td = env.step_and_maybe_reset(td)
+            steps.append(step.clone())
+        runs.append((after, torch.stack(steps, 1)))
+        counts.append(merged.count(True))
+    assert counts[0] >= 2 and counts[1] == 0, counts  # the fused env's partial resets, only it
     (a, a_next), (b, b_next) = runs
     for x, y in ((a, b), (a_next, b_next)):
         assert set(x.keys(True, True)) == set(y.keys(True, True))
