@@ -217,7 +217,7 @@ class TrackingEnv(TransformedEnv):
         reset = tensordict.get("_reset").reshape(self.batch_size)
         prev = {k: v for k, v in tensordict.items() if k != "_reset"}
         if bool(reset.all()) or any(isinstance(v, TensorDictBase) for v in prev.values()):
-            return super().maybe_reset(tensordict)
+            return self.reset(tensordict, select_reset_only=True)  # TorchRL's, "_reset" set
         return TensorDict(self.base_env.reset_entries(reset, post=True, prev=prev),
                           batch_size=self.batch_size, device=self.device)
 
