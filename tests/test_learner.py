@@ -102,30 +102,34 @@ def test_td3_updates_actor_and_its_target_only_every_policy_delay_updates(env, t
 
 
 def test_td3_actor_term_on_the_first_critic_alone_equals_torchrls_actor_loss(env, transitions):
-    """The value and the actor's gradient of ``actor_loss_first_critic`` are ``TD3Loss.actor_loss``'s
-    (which runs both critics and keeps the first), with the replay's priority weights in the batch,
-    and neither reaches a critic's parameters."""
-    from buv.algorithms.registry.td3 import actor_loss_first_critic
+    """The value and the actor's gradient of TD3's actor term (the first critic called alone, on
+    tensors) are ``TD3Loss.actor_loss``'s (which runs both critics and keeps the first), with the
+    replay's priority weights in the batch, and neither reaches a critic's parameters; after
+    updates and after ``load_state_dict`` into a learner whose lean calls already existed."""
+    from buv.algorithms.registry.td3 import actor_term, lean_calls
+    from buv.algorithms.standing import made_once
 
-    lm = _learner("td3", env).loss_module
-    batch = transitions[:32].clone()
-    batch["priority_weight"] = torch.rand(32, generator=torch.Generator().manual_seed(3)) + 0.5
+    batch, learners = _weighted_batch_and_moved_learners("td3", env, transitions, 3, updates=4)
+    for lm in (_learner("td3", env).loss_module, *(learner.loss_module for learner in learners)):
+        calls = made_once(lm, lean_calls)
+        assert calls is not None
 
-    def value_and_grads(fn):
-        params = list(lm.actor_network_params.values(True, True))
-        critic = list(lm.qvalue_network_params.values(True, True))
-        loss = fn()
-        grads = torch.autograd.grad(loss, params + critic, allow_unused=True)
-        return loss.detach(), grads[:len(params)], grads[len(params):]
+        def value_and_grads(fn, lm=lm):
+            params = list(lm.actor_network_params.values(True, True))
+            critic = list(lm.qvalue_network_params.values(True, True))
+            loss = fn()
+            grads = torch.autograd.grad(loss, params + critic, allow_unused=True)
+            return loss.detach(), grads[:len(params)], grads[len(params):]
 
-    ref, ref_actor, ref_critic = value_and_grads(lambda: lm.actor_loss(batch)[0])
-    got, got_actor, got_critic = value_and_grads(lambda: actor_loss_first_critic(lm, batch))
-    torch.testing.assert_close(got, ref, rtol=1e-6, atol=1e-7)
-    for g, r in zip(got_actor, ref_actor, strict=True):
-        torch.testing.assert_close(g, r, rtol=1e-5, atol=1e-7)
-    assert all(g is None for g in got_critic) and all(g is None for g in ref_critic)
-    unweighted = batch.exclude("priority_weight")
-    assert not torch.allclose(actor_loss_first_critic(lm, unweighted), got)  # the weights count
+        ref, ref_actor, ref_critic = value_and_grads(lambda lm=lm: lm.actor_loss(batch)[0])
+        got, got_actor, got_critic = value_and_grads(
+            lambda lm=lm, calls=calls: actor_term(lm, batch, calls))
+        torch.testing.assert_close(got, ref, rtol=1e-6, atol=1e-7)
+        for g, r in zip(got_actor, ref_actor, strict=True):
+            torch.testing.assert_close(g, r, rtol=1e-5, atol=1e-7)
+        assert all(g is None for g in got_critic) and all(g is None for g in ref_critic)
+        unweighted = batch.exclude("priority_weight")
+        assert not torch.allclose(actor_term(lm, unweighted, calls), got)  # the weights count
 
 
 def _weighted_batch_and_moved_learners(algo, env, transitions, seed, updates):
@@ -148,8 +152,9 @@ def _weighted_batch_and_moved_learners(algo, env, transitions, seed, updates):
     return batch, (src, dst)
 
 
-def test_ddpg_terms_on_standing_modules_equal_torchrls_loss_value_and_loss_actor(env, transitions):
-    """DDPG's terms, its four network calls on standing modules (``buv.algorithms.standing``), are
+def test_ddpg_terms_on_standing_networks_equal_torchrls_loss_value_and_loss_actor(env, transitions):
+    """DDPG's terms, its four network calls on standing networks on tensors
+    (``buv.algorithms.standing``), are
     ``DDPGLoss.loss_value`` / ``loss_actor`` bit for bit (values, gradients, |delta|), with
     priority weights and n-step discounts in the batch, after updates have moved the networks and
     their targets, and after ``load_state_dict`` into a learner whose standing modules already
@@ -184,22 +189,25 @@ def test_ddpg_terms_on_standing_modules_equal_torchrls_loss_value_and_loss_actor
                            src.loss_module.actor_network_params["module", "0", "weight"])
 
 
-def test_td3_critic_term_with_standing_actors_equals_torchrls_value_loss(env, transitions):
-    """TD3's critic term (its actor and target actor as standing modules) is
-    ``TD3Loss.value_loss`` bit for bit: the loss, its gradient, the predictions and the target,
-    the smoothing noise drawn from the same place of the generator; after updates and after
-    ``load_state_dict`` into a learner whose standing actors already existed."""
-    from buv.algorithms.registry.td3 import critic_term
+def test_td3_critic_term_on_tensors_equals_torchrls_value_loss(env, transitions):
+    """TD3's critic term (its actor and target actor as standing networks, the critics' ensemble
+    forward, on tensors) is ``TD3Loss.value_loss`` bit for bit: the loss, its gradient, the
+    predictions and the target, the smoothing noise drawn from the same place of the generator;
+    after updates and after ``load_state_dict`` into a learner whose lean calls already existed."""
+    from buv.algorithms.registry.td3 import critic_term, lean_calls
+    from buv.algorithms.standing import made_once
 
     batch, learners = _weighted_batch_and_moved_learners("td3", env, transitions, 5, updates=4)
     for learner in learners:
         lm = learner.loss_module
+        calls = made_once(lm, lean_calls)
+        assert calls is not None
         params = list(lm.qvalue_network_params.values(True, True))
         torch.manual_seed(9)
         ref, meta = lm.value_loss(batch.clone())
         after_ref = torch.rand(3)
         torch.manual_seed(9)
-        got, pred, target = critic_term(lm, batch.clone())
+        got, pred, target = critic_term(lm, batch.clone(), calls)
         assert torch.equal(torch.rand(3), after_ref)  # the same draws, in the same place
         assert torch.equal(got, ref)
         assert torch.equal(pred, meta["pred_value"]) and torch.equal(target, meta["target_value"])
@@ -317,6 +325,44 @@ def test_sac_keeps_torchrls_forward_for_an_actor_its_draw_does_not_stand_for(env
                       env.action_spec)
     learner.update(transitions[:32].clone())
     assert made_once(learner.loss_module, lean_calls) is None
+
+
+@pytest.mark.parametrize("algo", ["ddpg", "td3"])
+def test_deterministic_terms_keep_torchrls_for_an_actor_that_is_not_a_plain_network(
+        algo, env, transitions):
+    """A safe ``Actor`` (a forward hook projects its output onto the spec) is not called as its
+    network on tensors: DDPG's and TD3's terms are then the loss's own methods, and their updates
+    TorchRL's bit for bit."""
+    from torchrl.modules import Actor
+
+    from buv.algorithms.standing import made_once, plain_network
+
+    module = importlib.import_module(f"buv.algorithms.registry.{algo}")
+    make = module._make_nets if algo == "ddpg" else module.lean_calls
+    entry = get_algorithm(algo)
+    own = entry.make_actor(action_spec=env.action_spec)
+    assert plain_network(own, ["observation"], ["action"]) is own.module
+    batch = transitions[:32].clone()
+    safe = Actor(own.module, in_keys=["observation"], out_keys=["action"], spec=own.spec,
+                 safe=True)
+    assert plain_network(safe, ["observation"], ["action"]) is None
+    torch.manual_seed(0)
+    learner = Learner(entry.config(), TargetUpdateConfig(kind="periodic", fa=1, fq=1), safe,
+                      entry.make_critic(), env.action_spec)
+    for _ in range(2):
+        learner.update(transitions[:32].clone())
+    lm = learner.loss_module
+    assert made_once(lm, make) is None and learner.num_actor_updates == (2 if algo == "ddpg" else 1)
+    value, actor = ((lm.loss_value, lm.loss_actor) if algo == "ddpg"
+                    else (lm.value_loss, lm.actor_loss))
+    torch.manual_seed(5)
+    terms = module.compute_terms(lm, batch.clone(), update_actor=True)
+    torch.manual_seed(5)
+    critic, meta = value(batch.clone())
+    assert torch.equal(terms.losses["critic"], critic)
+    assert torch.equal(terms.losses["actor"], actor(batch.clone())[0])
+    assert torch.equal(terms.td_error,
+                       (meta["pred_value"] - meta["target_value"]).abs().reshape(-1, 32).amax(0))
 
 
 def test_a_standing_module_refuses_a_parameter_set_that_does_not_fit(env):

@@ -53,6 +53,29 @@ def standing(module: nn.Module, params: TensorDictBase) -> nn.Module:
     return out
 
 
+def plain_network(module: nn.Module, in_keys: list, out_keys: list) -> nn.Module | None:
+    """The network of ``module`` where ``module`` is a ``TensorDictModule`` that only calls it,
+    reading ``in_keys`` and writing ``out_keys`` (no hook, e.g. a safe module's projection onto
+    its spec; ``forward`` not overridden; the network not itself a tensordict module): then
+    ``module(td)`` writes ``network(*(td[k] for k in in_keys))``, and terms can call the network on
+    tensors. None for any other module."""
+    from tensordict.nn import TensorDictModule, TensorDictModuleBase
+
+    if (not isinstance(module, TensorDictModule)
+            or type(module).forward is not TensorDictModule.forward
+            or module._forward_hooks or module._forward_pre_hooks
+            or isinstance(module.module, TensorDictModuleBase)
+            or list(module.in_keys) != list(in_keys) or list(module.out_keys) != list(out_keys)):
+        return None
+    return module.module
+
+
+def standing_network(module: nn.Module, params: TensorDictBase) -> nn.Module:
+    """``standing`` of the network of ``module`` (a ``TensorDictModule``, whose parameter set
+    ``params`` holds the network's under ``module``)."""
+    return standing(module.module, params.get("module"))
+
+
 def made_once(loss: LossModule, make: Callable[[LossModule], T]) -> T:
     """``make(loss)`` (a loss's standing modules), made at the first call for that loss -- its first
     update, after the target updater exists -- and kept while the loss lives."""
@@ -62,4 +85,4 @@ def made_once(loss: LossModule, make: Callable[[LossModule], T]) -> T:
     return made[make]
 
 
-__all__ = ["made_once", "standing"]
+__all__ = ["made_once", "plain_network", "standing", "standing_network"]

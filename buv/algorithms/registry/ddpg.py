@@ -3,10 +3,12 @@ both (eq. 19), over TorchRL's ``DDPGLoss``.
 
 The terms are ``DDPGLoss.loss_value`` and ``loss_actor`` (its parts: the value estimator, the
 priority weights, the distance and the reduction are the loss's own), with each of the four network
-calls made on a standing module (``buv.algorithms.standing``) instead of inside a
-``params.to_module`` block: the same tensors and the same arithmetic, without the two swaps per call
-(``tests/test_learner.py`` checks the values and gradients against ``loss_value`` and
-``loss_actor``). ``|delta|`` is eq. 16's priority (TorchRL's DDPG writes ``delta^2``).
+calls made on tensors by a standing network (``buv.algorithms.standing``) instead of a tensordict
+module inside a ``params.to_module`` block: the same tensors and the same arithmetic, without the
+two swaps per call and the tensordicts around it (``tests/test_learner.py`` checks the values and
+gradients against ``loss_value`` and ``loss_actor``, which are the terms for an actor or critic
+that does more than call its network). ``|delta|`` is eq. 16's priority (TorchRL's DDPG writes
+``delta^2``).
 """
 
 from __future__ import annotations
@@ -45,42 +47,57 @@ def build_loss(cfg: DDPGConfig, actor, critic, action_spec) -> DDPGLoss:
 
 @dataclass(frozen=True)
 class StandingNets:
-    """The four parameter sets ``DDPGLoss`` swaps into its modules, as standing modules."""
+    """The networks of the four parameter sets ``DDPGLoss`` swaps into its modules, standing
+    (``buv.algorithms.standing``), and the observation and action keys they read."""
 
     actor: object  # mu, trained by the actor's term
     critic: object  # Q, trained by the critic's term
     detached_critic: object  # Q on detached parameters: the actor's term moves the actor only
     target_actor: object  # mu' (eq. 14's a_{t+1})
     target_critic: object  # Q'
+    observation: str
+    action: str
 
 
-def _make_nets(loss: DDPGLoss) -> StandingNets:
-    from buv.algorithms.standing import standing
+def _make_nets(loss: DDPGLoss) -> StandingNets | None:
+    """The standing networks, where the actor only calls a network from one observation key to
+    the action and the critic one from that key and the action to the value
+    (``buv.algorithms.standing.plain_network``: ``buv.models``' ``Actor`` and ``ValueOperator``);
+    else None (the terms are then ``loss_value`` and ``loss_actor`` themselves)."""
+    from buv.algorithms.standing import plain_network, standing_network
 
     actor, value = loss.actor_network, loss.value_network
-    return StandingNets(standing(actor, loss.actor_network_params),
-                        standing(value, loss.value_network_params),
-                        standing(value, loss._cached_detached_value_params),
-                        standing(actor, loss.target_actor_network_params),
-                        standing(value, loss.target_value_network_params))
+    observation = actor.in_keys[0] if len(actor.in_keys) == 1 else None
+    action = actor.out_keys[0] if len(actor.out_keys) == 1 else None
+    if (plain_network(actor, [observation], [action]) is None
+            or plain_network(value, [observation, action],
+                             [loss.tensor_keys.state_action_value]) is None):
+        return None
+    return StandingNets(standing_network(actor, loss.actor_network_params),
+                        standing_network(value, loss.value_network_params),
+                        standing_network(value, loss._cached_detached_value_params),
+                        standing_network(actor, loss.target_actor_network_params),
+                        standing_network(value, loss.target_value_network_params),
+                        observation, action)
 
 
-def standing_nets(loss: DDPGLoss) -> StandingNets:
-    """``loss``'s standing modules, made once (``buv.algorithms.standing.made_once``)."""
+def standing_nets(loss: DDPGLoss) -> StandingNets | None:
+    """``loss``'s standing networks, made once (``buv.algorithms.standing.made_once``)."""
     from buv.algorithms.standing import made_once
 
     return made_once(loss, _make_nets)
 
 
 def critic_term(loss: DDPGLoss, batch, nets: StandingNets):
-    """``loss.loss_value(batch)``'s loss, with its prediction and TD target."""
-    from torchrl.envs.utils import step_mdp
+    """``loss.loss_value(batch)``'s loss, with its prediction and TD target: Q on the replay's
+    (s, a), Q'(s', mu'(s')) handed to the loss's value estimator, its distance, priority weights
+    and reduction."""
     from torchrl.objectives.utils import distance_loss
 
-    key = loss.tensor_keys.state_action_value
-    pred = nets.critic(batch.select(*loss.value_network.in_keys, strict=False).detach())
-    pred = pred.get(key).squeeze(-1)
-    next_value = nets.target_critic(nets.target_actor(step_mdp(batch, keep_other=False))).get(key)
+    obs, action = batch.get(nets.observation), batch.get(nets.action)
+    pred = nets.critic(obs.detach(), action.detach()).squeeze(-1)
+    next_obs = batch.get(("next", nets.observation))
+    next_value = nets.target_critic(next_obs, nets.target_actor(next_obs))
     target = loss.value_estimator.value_estimate(batch, next_value=next_value).squeeze(-1)
     value = distance_loss(pred, target, loss_function=loss.loss_function)
     weights = loss._maybe_get_priority_weight(batch)
@@ -89,18 +106,22 @@ def critic_term(loss: DDPGLoss, batch, nets: StandingNets):
 
 def actor_term(loss: DDPGLoss, batch, nets: StandingNets):
     """``loss.loss_actor(batch)[0]``: ``-Q(s, mu(s))`` on the detached critic."""
-    td = batch.select(*loss.actor_in_keys, *loss.value_exclusive_keys, strict=False).detach()
-    q = nets.detached_critic(nets.actor(td)).get(loss.tensor_keys.state_action_value)
+    obs = batch.get(nets.observation).detach()
+    q = nets.detached_critic(obs, nets.actor(obs))
     weights = loss._maybe_get_priority_weight(batch)
     return loss._reduce_loss(-q.squeeze(-1), tensordict=batch, weights=weights)
 
 
 def compute_terms(loss: DDPGLoss, batch, update_actor: bool) -> LossTerms:
     nets = standing_nets(loss)
-    critic, pred, target = critic_term(loss, batch, nets)
+    if nets is None:
+        critic, meta = loss.loss_value(batch)
+        pred, target = meta["pred_value"], meta["target_value"]
+    else:
+        critic, pred, target = critic_term(loss, batch, nets)
     losses = {CRITIC: critic}
     if update_actor:
-        losses[ACTOR] = actor_term(loss, batch, nets)
+        losses[ACTOR] = loss.loss_actor(batch)[0] if nets is None else actor_term(loss, batch, nets)
     return LossTerms(losses=losses, q_mean=pred.mean().detach(),
                      td_error=(pred - target).abs().detach())
 

@@ -9,21 +9,24 @@ critics) from its metadata.
 The actor's term is TD3's ``-Q_1(s, pi(s))`` on the first critic, as ``TD3Loss.actor_loss``
 defines it, but evaluated on that critic alone: ``actor_loss`` runs the whole vmapped ensemble on
 ``pi(s)`` and keeps row 0, so every actor update paid a second critic's forward and backward for
-nothing (docs/performance.md, "TorchRL's losses against their floors"). ``actor_loss_first_critic``
-uses the loss's own parameters, detached critic copy, critic caller, priority weights and
-reduction, so its value and gradient are ``actor_loss``'s (``tests/test_learner.py`` checks both
-against it).
+nothing (docs/performance.md, "TorchRL's losses against their floors"). ``actor_term`` uses the
+loss's own parameters, detached critic copy, priority weights and reduction, so its value and
+gradient are ``actor_loss``'s (``tests/test_learner.py`` checks both against it).
 
 The critic's term is ``TD3Loss.value_loss`` (``critic_term``: the same smoothing noise, drawn
-first, the loss's critic callers, value estimator, distance and reduction), with the actor and its
-target called as standing modules (``buv.algorithms.standing``) instead of inside
-``params.to_module`` blocks, and the bootstrap value handed to the estimator instead of written
-into a shallow copy of the batch; ``tests/test_learner.py`` checks it bit for bit against
-``value_loss``.
+first, the loss's parameter sets, value estimator, distance and reduction). Both terms call the
+networks on tensors (``lean_calls``): the actor and its target as standing networks
+(``buv.algorithms.standing``) instead of inside ``params.to_module`` blocks, the critics by their
+ensemble forward (``buv.algorithms.ensemble``) instead of through tensordicts expanded over the
+ensemble, the bootstrap value handed to the estimator instead of written into a shallow copy of
+the batch; ``tests/test_learner.py`` checks them bit for bit against ``value_loss``, and four
+updates against TorchRL's own methods, which the terms are for an actor or critic the lean calls
+do not stand for.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -40,6 +43,8 @@ from buv.algorithms.base import (
 from buv.validation import integer, join, number
 
 if TYPE_CHECKING:
+    from tensordict import TensorDictBase
+    from torch import nn
     from torchrl.objectives import TD3Loss
 
 
@@ -72,72 +77,90 @@ def build_loss(cfg: TD3Config, actor, critic, action_spec) -> TD3Loss:
                    delay_actor=True, delay_qvalue=True)
 
 
-def _make_actors(loss: TD3Loss) -> tuple:
-    from buv.algorithms.standing import standing
+@dataclass(frozen=True)
+class LeanCalls:
+    """What TD3's terms call instead of TorchRL's machinery: the networks of pi and pi' standing
+    on the loss's actor parameter sets (``buv.algorithms.standing``), the critics' ensemble
+    forward (``buv.algorithms.ensemble``), the first critic's detached parameters (an ensemble of
+    one, for the actor's term) and the observation key both read."""
 
-    return (standing(loss.actor_network, loss.actor_network_params),
-            standing(loss.actor_network, loss.target_actor_network_params))
+    actor: nn.Module
+    target_actor: nn.Module
+    critics: Callable
+    first_critic: TensorDictBase
+    observation: str
 
 
-def standing_actors(loss: TD3Loss) -> tuple:
-    """(pi, pi') of ``loss`` as standing modules, made once."""
-    from buv.algorithms.standing import made_once
+def lean_calls(loss: TD3Loss) -> LeanCalls | None:
+    """``loss``'s calls for lean terms, where its actor only calls a network from one observation
+    key to the action (``buv.models``' deterministic ``Actor``: no projection onto the spec,
+    ``buv.algorithms.standing.plain_network``) and its critics have an ensemble forward on that
+    observation and the action; else None (the terms are then ``value_loss`` and ``actor_loss``
+    themselves)."""
+    from buv.algorithms.ensemble import ensemble_forward_of
+    from buv.algorithms.standing import plain_network, standing_network
 
-    return made_once(loss, _make_actors)
+    actor, critics, action = loss.actor_network, ensemble_forward_of(loss), loss.tensor_keys.action
+    observation = actor.in_keys[0] if len(actor.in_keys) == 1 else None
+    if (critics is None or plain_network(actor, [observation], [action]) is None
+            or list(loss.qvalue_network.in_keys) != [observation, action]):
+        return None
+    return LeanCalls(standing_network(actor, loss.actor_network_params),
+                     standing_network(actor, loss.target_actor_network_params),
+                     critics, loss._cached_detach_qvalue_network_params.get("module")[:1],
+                     observation)
 
 
-def critic_term(loss: TD3Loss, batch):
+def critic_term(loss: TD3Loss, batch, calls: LeanCalls):
     """``loss.value_loss(batch)``: the loss, the critics' predictions [E, B] and the TD target [B].
 
-    Reads ``TD3Loss``'s members (smoothing noise and its clip, action bounds, critic callers,
-    value estimator, priority weights, reduction) so that nothing of the loss's definition is
-    restated beyond the order of its calls; the equality test pins that."""
+    ``value_loss``'s calls in its order, on tensors (the smoothing noise drawn first, then pi' on
+    the next observation, the target critics' min, the critics on (s, a)), with ``TD3Loss``'s own
+    noise scale and clip, action bounds, parameter sets, value estimator, distance, priority
+    weights and reduction, so that nothing of the loss's definition is restated beyond the order
+    of its calls; the equality test pins that."""
     import torch
-    from torchrl.envs.utils import step_mdp
     from torchrl.objectives.utils import distance_loss
 
-    keys, n = loss.tensor_keys, loss.num_qvalue_nets
     weights = loss._maybe_get_priority_weight(batch)
-    act = batch.get(keys.action)
+    obs, act = batch.get(calls.observation), batch.get(loss.tensor_keys.action)
     noise = (torch.randn_like(act) * loss.policy_noise).clamp(-loss.noise_clip, loss.noise_clip)
-    _, target_actor = standing_actors(loss)
     with torch.no_grad():
-        next_td = target_actor(step_mdp(batch).select(*loss.actor_network.in_keys, strict=False))
-        next_td.set(keys.action, (next_td.get(keys.action) + noise).clamp(loss.min_action,
-                                                                          loss.max_action))
-        next_td = next_td.select(*loss.qvalue_network.in_keys, strict=False)
-        next_q = loss._vmap_qvalue_network00(next_td.expand(n, *next_td.batch_size),
-                                             loss.target_qvalue_network_params)
-        next_value = next_q.get(keys.state_action_value).squeeze(-1).min(0)[0]
-    td = batch.select(*loss.qvalue_network.in_keys, strict=False)
-    pred = loss._vmap_qvalue_network00(td.expand(n, *batch.batch_size), loss.qvalue_network_params)
-    pred = pred.get(keys.state_action_value).squeeze(-1)
+        next_obs = batch.get(("next", calls.observation))
+        next_action = (calls.target_actor(next_obs) + noise).clamp(loss.min_action,
+                                                                   loss.max_action)
+        next_q = calls.critics(loss.target_qvalue_network_params.get("module"), next_obs,
+                               next_action)
+        next_value = next_q.squeeze(-1).min(0)[0]
+    pred = calls.critics(loss.qvalue_network_params.get("module"), obs, act).squeeze(-1)
     target = loss.value_estimator.value_estimate(batch, next_value=next_value.unsqueeze(-1))
     target = target.squeeze(-1)
     value = distance_loss(pred, target.expand_as(pred), loss_function=loss.loss_function).sum(0)
     return loss._reduce_loss(value, tensordict=batch, weights=weights), pred, target
 
 
-def actor_loss_first_critic(loss: TD3Loss, batch):
-    """``loss.actor_loss(batch)[0]`` with the first critic called alone instead of the ensemble.
-
-    Reads ``TD3Loss``'s private members (its detached critic parameters, priority weights and
-    reduction) so that nothing of the loss's definition is restated here; a TorchRL release that
-    changes them fails the equality test rather than training something else."""
-    actor, _ = standing_actors(loss)
-    td = actor(batch.select(*loss.actor_network.in_keys, strict=False))
-    critic0 = loss._cached_detach_qvalue_network_params[:1]  # an ensemble of one
-    td = td.select(*loss.qvalue_network.in_keys, strict=False).expand(1, *td.batch_size)
-    td = loss._vmap_qvalue_network00(td, critic0)  # batched where the critic allows (ensemble.py)
-    q = td.get(loss.tensor_keys.state_action_value)[0].squeeze(-1)
+def actor_term(loss: TD3Loss, batch, calls: LeanCalls):
+    """``loss.actor_loss(batch)[0]``, ``-Q_1(s, pi(s))``, with the first critic called alone
+    instead of the ensemble (whose other rows ``actor_loss`` discards), on its detached
+    parameters, with the loss's priority weights and reduction."""
+    obs = batch.get(calls.observation)
+    q = calls.critics(calls.first_critic, obs, calls.actor(obs))[0].squeeze(-1)
     return loss._reduce_loss(-q, tensordict=batch, weights=loss._maybe_get_priority_weight(batch))
 
 
 def compute_terms(loss: TD3Loss, batch, update_actor: bool) -> LossTerms:
-    critic, pred, target = critic_term(loss, batch)  # pred: [num_qvalue_nets, B]
+    from buv.algorithms.standing import made_once
+
+    calls = made_once(loss, lean_calls)
+    if calls is None:
+        critic, meta = loss.value_loss(batch)
+        pred, target = meta["pred_value"], meta["target_value"]
+    else:
+        critic, pred, target = critic_term(loss, batch, calls)  # pred: [num_qvalue_nets, B]
     losses = {CRITIC: critic}
     if update_actor:
-        losses[ACTOR] = actor_loss_first_critic(loss, batch)
+        losses[ACTOR] = (loss.actor_loss(batch)[0] if calls is None
+                         else actor_term(loss, batch, calls))
     pred = pred.detach()
     td = (pred - target.detach()).abs().amax(0)
     return LossTerms(losses=losses, q_mean=pred.mean(), td_error=td)
