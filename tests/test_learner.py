@@ -153,12 +153,11 @@ def _weighted_batch_and_moved_learners(algo, env, transitions, seed, updates):
 
 
 def test_ddpg_terms_on_standing_networks_equal_torchrls_loss_value_and_loss_actor(env, transitions):
-    """DDPG's terms, its four network calls on standing networks on tensors
-    (``buv.algorithms.standing``), are
-    ``DDPGLoss.loss_value`` / ``loss_actor`` bit for bit (values, gradients, |delta|), with
-    priority weights and n-step discounts in the batch, after updates have moved the networks and
-    their targets, and after ``load_state_dict`` into a learner whose standing modules already
-    existed; the loss's state dict gains nothing."""
+    """DDPG's terms, its four network calls made on tensors by standing networks
+    (``buv.algorithms.standing``), are ``DDPGLoss.loss_value`` / ``loss_actor`` bit for bit
+    (values, gradients, |delta|), with priority weights and n-step discounts in the batch, after
+    updates have moved the networks and their targets, and after ``load_state_dict`` into a
+    learner whose standing networks already existed; the loss's state dict gains nothing."""
     from buv.algorithms.registry.ddpg import compute_terms, standing_nets
 
     keys = set(_learner("ddpg", env).loss_module.state_dict())
@@ -331,8 +330,8 @@ def test_sac_keeps_torchrls_forward_for_an_actor_its_draw_does_not_stand_for(env
 def test_deterministic_terms_keep_torchrls_for_an_actor_that_is_not_a_plain_network(
         algo, env, transitions):
     """A safe ``Actor`` (a forward hook projects its output onto the spec) is not called as its
-    network on tensors: DDPG's and TD3's terms are then the loss's own methods, and their updates
-    TorchRL's bit for bit."""
+    network on tensors: DDPG's and TD3's terms are then the loss's own methods (their values and
+    |delta| those methods' bit for bit), and the learner updates with them."""
     from torchrl.modules import Actor
 
     from buv.algorithms.standing import made_once, plain_network
