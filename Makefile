@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: setup constraints train test lint bench clean results-fig7 results-table2 results-table3 results-gompertz
+.PHONY: setup constraints train test lint bench bench-gpu clean results-fig7 results-table2 results-table3 results-gompertz
 
 # The extras the tests exercise (the [ray] one needs its own environment: see pyproject.toml).
 EXTRAS := dev,export,video,optuna,bench
@@ -43,6 +43,12 @@ lint: setup
 bench: setup
 	$(PY) -m buv.bench env $(ARGS)
 	$(PY) -m buv.bench train
+
+# On a machine with a CUDA GPU: the CUDA tests, then the env and train benches at a GPU's sizes
+# (N = 4096-65536 vehicles, batch 128-4096; about 6 minutes on one GPU; docs/performance.md).
+bench-gpu: setup
+	$(PY) -m pytest -q tests/test_cuda.py
+	$(PY) -m buv.bench scale $(ARGS)
 
 # The paper's experiments, each regenerated from nothing by one command (docs/results.md): the
 # training sweeps (runs/<sweep>/, 2 jobs at once), then buv.experiments.results (each run's small

@@ -55,7 +55,7 @@ FLOOR = {
     "report.cli": {"config", "experiments", "report"},  # the schema's defaults fill keys old runs lack
     "report.claims": {"conf", "experiments", "report"},  # the presets and the studies it recomputes
     "report.__main__": {"report.cli"},
-    "bench": {"__init__", "conf", "config", "report", "train"},
+    "bench": {"__init__", "conf", "config", "report", "train", "training"},  # training: the device check
     "cli": {"conf"},  # runs each command by its module's name; --help from buv.conf
     "__init__": {"api", "load"},  # the public API
 }

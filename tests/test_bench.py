@@ -208,10 +208,71 @@ def test_every_floor_update_moves_the_nets_and_returns_priorities(algo):
     assert any(not torch.equal(a, b) for a, b in zip(before, floor.actor.parameters(), strict=True))
 
 
+def test_bench_scale_prints_the_env_table_then_one_train_table_per_batch(capsys):
+    """The device check's one command, on the CPU at tiny sizes: the env rows at each N, then per
+    batch size the update rows of every algorithm asked for, the loop measured at the loop's
+    batch alone (``n/a`` elsewhere), no SB3 column measured."""
+    assert main(["scale", "--device", "cpu", "--sizes", "4", "8", "--compile", "--budget", "200",
+                 "--batches", "16", "32", "--algos", "ddpg", "td3", "--seconds", "0.01",
+                 "--loop-batch", "32", "--loop-envs", "8", "--loop-frames", "64"]) == 0
+    out = capsys.readouterr().out
+    env, *trains = out.split("\ntrain on cpu, batch ")
+    rows = _table(env)[2:]
+    assert [(r[0], int(r[1])) for r in rows] == [
+        ("gymnasium loop", 1), ("torchrl fused eager", 4), ("torchrl fused eager", 8),
+        ("torchrl unfused eager", 8), ("simulator only, eager", 8)]
+    assert [t.split(",")[0] for t in trains] == ["16", "32"]
+    for text, loop in zip(trains, (False, True), strict=True):
+        table = _table(text)
+        for r in table[2:]:
+            cols = dict(zip(table[0], r, strict=True))
+            assert float(cols["update upd/s"].replace(",", "")) > 0 and float(cols["x floor"]) > 0
+            assert (cols["loop upd/s"] != "n/a") == loop, (text, r)
+            assert cols["SB3 upd/s"] == cols["x SB3"] == "n/a"
+        assert [r[:2] for r in table[2:]] == [["ddpg", text.split(",")[0]],
+                                              ["td3", text.split(",")[0]]]
+
+
+def test_update_rows_build_the_floor_on_the_configs_device(monkeypatch):
+    """On a GPU both sides of ``x floor`` run there: the floor and its batch get the config's
+    device (a floor class and a batch that need it, so a call without it fails)."""
+    import buv.bench.floor as floor_module
+    from buv.bench.train import LOOP_OVERRIDES, train_config, update_rows
+
+    seen = {}
+    real_floor, real_batch = floor_module.FLOORS["ddpg"], floor_module.random_batch
+
+    def floor(algo, target, model, device):
+        seen["floor"] = device
+        return real_floor(algo, target, model, device)
+
+    def batch(batch_size, model, generator, device):
+        seen["batch"] = device
+        return real_batch(batch_size, model, generator, device)
+
+    monkeypatch.setitem(floor_module.FLOORS, "ddpg", floor)
+    monkeypatch.setattr(floor_module, "random_batch", batch)
+    cfg = train_config("ddpg", [*LOOP_OVERRIDES, "algo.batch_size=16"])
+    rates = update_rows(cfg, 0.01, 64)
+    assert seen == {"floor": cfg.device, "batch": cfg.device} and rates["floor"] > 0
+
+
 @pytest.mark.parametrize("argv", [["env", "--sizes", "0"], ["env", "--budget", "-1"], ["nope"],
                                   ["train", "--seconds", "0"], ["train", "--algos", "nope"],
-                                  ["solve", "--frames", "0"]])
+                                  ["solve", "--frames", "0"], ["env", "--device", "tpu"],
+                                  ["scale", "--device", "cpu", "--batches", "0"],
+                                  ["scale", "--device", "cpu", "--seconds", "0"]])
 def test_bench_rejects_bad_arguments(argv, capsys):
     with pytest.raises(SystemExit) as exc:
         main(argv)
     assert exc.value.code == 2
+
+
+@pytest.mark.skipif(torch.cuda.is_available(), reason="this machine has a CUDA GPU")
+def test_bench_scale_without_a_gpu_says_so_before_measuring(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["scale"])  # --device cuda by default
+    assert exc.value.code == 2
+    err = capsys.readouterr()
+    assert "device='cuda' is not allowed here: torch sees no CUDA GPU" in err.err
+    assert "vehicle-steps" not in err.out  # nothing measured

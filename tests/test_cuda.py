@@ -54,3 +54,23 @@ def test_train_cli_runs_on_cuda(tmp_path):
         cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert (tmp_path / "checkpoints" / "last.pt").is_file()
+
+
+def test_bench_scale_runs_the_env_and_train_rows_on_the_gpu(capsys):
+    """Issue 22's device check at tiny sizes: every buv row on the GPU, the floors there too."""
+    from buv.bench import main
+    from buv.bench.floor import FLOORS, random_batch
+    from buv.bench.train import LOOP_OVERRIDES, train_config
+
+    for algo, floor_cls in FLOORS.items():
+        cfg = train_config(algo, LOOP_OVERRIDES)
+        floor = floor_cls(cfg.algo, cfg.target_update, cfg.model, "cuda")
+        td = floor.update(*random_batch(64, cfg.model, torch.Generator().manual_seed(0), "cuda"))
+        assert td.device.type == "cuda" and all(p.device.type == "cuda"
+                                                for p in floor.actor.parameters()), algo
+    assert main(["scale", "--sizes", "256", "--compile", "--budget", "12800", "--batches", "64",
+                 "--algos", "ddpg", "sac", "--seconds", "0.05", "--loop-batch", "64",
+                 "--loop-envs", "64", "--loop-frames", "256"]) == 0
+    out = capsys.readouterr().out
+    assert "env on cuda" in out and "train on cuda, batch 64, the loop at 64 vehicles" in out
+    assert out.count("| ddpg | 64 |") == 1 and out.count("| sac | 64 |") == 1

@@ -4,6 +4,7 @@
     python -m buv.bench gym-vector  # gymnasium SyncVectorEnv vs make_vec's batched plant
     python -m buv.bench train   # per algorithm: plain-torch floor, buv's update, loop, SB3
     python -m buv.bench solve   # frames and seconds to hold from all four starts: buv vs SB3
+    python -m buv.bench scale   # env and train benches at a GPU's sizes (N, batch), one command
 
 Every ratio is against a baseline measured in the same run (``docs/performance.md``).
 """
@@ -21,8 +22,24 @@ def _positive(parser, name: str, values) -> None:
         parser.error(f"{name} values must be > 0, got {bad}")
 
 
+def _device(parser, value: str) -> str:
+    """``value`` where torch and this machine have it, else the parser's error naming it."""
+    from buv.config import DEVICES
+    from buv.training.machine import check_device
+    from buv.validation import ConfigError
+
+    if not DEVICES.match(value):
+        parser.error(f"--device {value!r} is not allowed: cpu, cuda, cuda:<i> or mps")
+    try:
+        check_device(value)
+    except ConfigError as err:
+        parser.error(f"--device: {err}")
+    return value
+
+
 def main(argv: list[str] | None = None) -> int:
     from buv.algorithms import ALGORITHMS
+    from buv.bench.scale import BATCHES, COMPILE, LOOP_BATCH, LOOP_ENVS, SIZES
     from buv.bench.train import PAIRS
 
     parser = argparse.ArgumentParser(prog="python -m buv.bench", description=__doc__.splitlines()[0])
@@ -34,6 +51,9 @@ def main(argv: list[str] | None = None) -> int:
                    help="N to measure with torch.compile'd physics (default 4096; none: --compile)")
     p.add_argument("--budget", type=int, default=1_000_000,
                    help="vehicle-steps per row (steps = budget / N, clamped to [50, 2000])")
+    p.add_argument("--device", default="cpu",
+                   help="torch device of the env and simulator rows (the gymnasium loop stays on "
+                        "the CPU)")
     p = sub.add_parser("gym-vector", help="gymnasium vector envs: SyncVectorEnv vs the batched plant")
     p.add_argument("--num-envs", type=int, default=64, help="vehicles N (default 64)")
     p.add_argument("--steps", type=int, default=100, help="vector steps per row (default 100)")
@@ -63,6 +83,25 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--sb3-algos", nargs="*", default=None, choices=list(ALGORITHMS),
                    help="SB3 algorithms to compare (default: every registry algorithm SB3 has; "
                         "none: --sb3-algos)")
+    p = sub.add_parser("scale", help="env and train benches at a GPU's sizes, in one command")
+    p.add_argument("--device", default="cuda", help="torch device of every buv row (default cuda)")
+    p.add_argument("--sizes", type=int, nargs="+", default=SIZES, help="vehicles N of the env rows")
+    p.add_argument("--compile", type=int, nargs="*", default=COMPILE, metavar="N",
+                   help="N of the compiled env rows (none: --compile)")
+    p.add_argument("--budget", type=int, default=1_000_000,
+                   help="vehicle-steps per env row (steps = budget / N, clamped to [50, 2000])")
+    p.add_argument("--batches", type=int, nargs="+", default=BATCHES,
+                   help="replay batch sizes of the train rows")
+    p.add_argument("--algos", nargs="+", default=list(ALGORITHMS), choices=list(ALGORITHMS),
+                   help="algorithms of the registry (default: all)")
+    p.add_argument("--seconds", type=float, default=1.0,
+                   help="[s] per update row (floor, update, sample+update+prio), in 8 chunks")
+    p.add_argument("--loop-batch", type=int, default=LOOP_BATCH,
+                   help="the batch size whose rows also time the training loop (not in "
+                        "--batches: no loop)")
+    p.add_argument("--loop-envs", type=int, default=LOOP_ENVS, help="vehicles of that loop")
+    p.add_argument("--loop-frames", type=int, default=8192,
+                   help="[frames] the loop runs after its warm-up frames")
     for name, p in sub.choices.items():
         p.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
         if name not in ("env", "gym-vector"):
@@ -79,8 +118,9 @@ def main(argv: list[str] | None = None) -> int:
         if bad:
             parser.error(f"--sizes/--compile values must be >= 1, got {bad}")
         _positive(parser, "--budget", args.budget)
-        print(f"budget {args.budget:,} vehicle-steps per row", flush=True)
-        print(format_rows(bench_env(args.sizes, args.budget, args.compile)))
+        device = _device(parser, args.device)
+        print(f"budget {args.budget:,} vehicle-steps per row, device {device}", flush=True)
+        print(format_rows(bench_env(args.sizes, args.budget, args.compile, device=device)))
     elif args.what == "gym-vector":
         from buv.bench.env import bench_gym_vector, format_rows
 
@@ -96,6 +136,17 @@ def main(argv: list[str] | None = None) -> int:
         print(format_train_rows(bench_train(args.algos, args.seconds, args.loop_frames,
                                             args.sb3_steps, sb3=not args.no_sb3,
                                             overrides=args.set, pairs=args.pairs)))
+    elif args.what == "scale":
+        from buv.bench.scale import bench_scale
+
+        bad = [v for v in [*args.sizes, *args.compile, *args.batches, args.loop_envs] if v < 1]
+        if bad:
+            parser.error(f"--sizes/--compile/--batches/--loop-envs values must be >= 1, got {bad}")
+        _positive(parser, "--budget/--seconds/--loop-frames",
+                  [args.budget, args.seconds, args.loop_frames])
+        bench_scale(_device(parser, args.device), args.sizes, args.compile, args.budget,
+                    args.batches, args.algos, args.seconds, args.loop_batch, args.loop_envs,
+                    args.loop_frames, args.set)
     else:
         from buv.bench.solve import bench_solve, format_solve_rows
 

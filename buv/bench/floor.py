@@ -4,6 +4,8 @@ No TensorDict, no TorchRL loss, no replay: tensors in, one summed ``backward()``
 network, ``torch._foreach_lerp_`` for the target networks, the periods of eq. 19 (FA, FQ) as
 ``buv``'s defaults use them. This is what an update of that algorithm costs on this machine in
 eager torch, so ``buv``'s update divided by it (``x floor``) says how much its machinery costs.
+Each floor is built on the device of the run it is compared with (``device``, the train config's),
+so that on a GPU both sides of ``x floor`` run there.
 
 Each floor is the algorithm as its paper states it, on ``buv``'s own ``nn.Module``s: DDPG (one
 critic, target actor and critic); TD3 (twin critics, clipped target-policy smoothing, the actor and
@@ -58,11 +60,13 @@ class _Targets:
 class DDPGFloor:
     """Algorithm 1's update: critic on eq. 14's TD(0) target, the deterministic policy gradient."""
 
-    def __init__(self, algo: AlgoConfig, target: TargetUpdateConfig, model: ModelConfig):
+    def __init__(self, algo: AlgoConfig, target: TargetUpdateConfig, model: ModelConfig,
+                 device: torch.device | str = "cpu"):
         self.gamma = algo.gamma
-        self.actor = deterministic_actor_net(model.obs_dim, model.actor_hidden, model.action_dim)
+        self.actor = deterministic_actor_net(model.obs_dim, model.actor_hidden,
+                                             model.action_dim).to(device)
         self.critic = FusionCritic(model.obs_dim, model.action_dim, model.critic_embed,
-                                   model.critic_hidden)
+                                   model.critic_hidden).to(device)
         self.opt_actor, self.opt_critic = _adam(self.actor, algo.actor_lr), _adam(self.critic, algo.critic_lr)
         self.t_actor = _Targets([self.actor], target.tau, target.fa)
         self.t_critic = _Targets([self.critic], target.tau, target.fq)
@@ -89,13 +93,15 @@ class TD3Floor:
     """Fujimoto et al.'s TD3: min over twin target critics of a clipped-noise target action; the
     actor (on the first critic) and its target move every ``policy_delay`` updates."""
 
-    def __init__(self, algo: AlgoConfig, target: TargetUpdateConfig, model: ModelConfig):
+    def __init__(self, algo: AlgoConfig, target: TargetUpdateConfig, model: ModelConfig,
+                 device: torch.device | str = "cpu"):
         self.gamma, self.delay = algo.gamma, algo.policy_delay
         self.noise, self.clip = algo.policy_noise, algo.noise_clip
-        self.actor = deterministic_actor_net(model.obs_dim, model.actor_hidden, model.action_dim)
+        self.actor = deterministic_actor_net(model.obs_dim, model.actor_hidden,
+                                             model.action_dim).to(device)
         self.critics = nn.ModuleList(
             FusionCritic(model.obs_dim, model.action_dim, model.critic_embed, model.critic_hidden)
-            for _ in range(algo.num_qvalue_nets))
+            for _ in range(algo.num_qvalue_nets)).to(device)
         self.opt_actor, self.opt_critic = _adam(self.actor, algo.actor_lr), _adam(self.critics, algo.critic_lr)
         self.t_actor = _Targets([self.actor], target.tau, target.fa)
         self.t_critic = _Targets(list(self.critics), target.tau, target.fq)
@@ -133,15 +139,15 @@ class _EntropyFloor:
     ``num_qvalue_nets`` critics, the temperature log(alpha) tuned towards ``-|a|`` with its own
     Adam."""
 
-    def __init__(self, algo: AlgoConfig, model: ModelConfig,
+    def __init__(self, algo: AlgoConfig, model: ModelConfig, device: torch.device | str = "cpu",
                  batch_norm_momentum: float | None = None):
         self.gamma = algo.gamma
-        self.actor = actor_trunk(model.obs_dim, model.actor_hidden, 2 * model.action_dim)
+        self.actor = actor_trunk(model.obs_dim, model.actor_hidden, 2 * model.action_dim).to(device)
         self.critics = nn.ModuleList(
             FusionCritic(model.obs_dim, model.action_dim, model.critic_embed, model.critic_hidden,
                          batch_norm_momentum=batch_norm_momentum)
-            for _ in range(algo.num_qvalue_nets))
-        self.log_alpha = torch.tensor(math.log(algo.alpha_init), requires_grad=True)
+            for _ in range(algo.num_qvalue_nets)).to(device)
+        self.log_alpha = torch.tensor(math.log(algo.alpha_init), device=device, requires_grad=True)
         self.target_entropy = (-float(model.action_dim) if algo.target_entropy is None
                                else float(algo.target_entropy))
         self.opt_actor, self.opt_critic = _adam(self.actor, algo.actor_lr), _adam(self.critics, algo.critic_lr)
@@ -171,8 +177,9 @@ class SACFloor(_EntropyFloor):
     """Haarnoja et al.'s SAC: twin critics and their targets, the actor on the min of the critics,
     the next state's soft value from the current actor."""
 
-    def __init__(self, algo: AlgoConfig, target: TargetUpdateConfig, model: ModelConfig):
-        super().__init__(algo, model)
+    def __init__(self, algo: AlgoConfig, target: TargetUpdateConfig, model: ModelConfig,
+                 device: torch.device | str = "cpu"):
+        super().__init__(algo, model, device)
         self.t_critic = _Targets(list(self.critics), target.tau, target.fq)
 
     def update(self, obs, action, reward, next_obs, terminated, weight) -> torch.Tensor:
@@ -196,8 +203,9 @@ class CrossQFloor(_EntropyFloor):
     the target is that pass's next half with its gradient stopped, and the actor is judged by the
     critics in eval mode (their running statistics)."""
 
-    def __init__(self, algo: AlgoConfig, target: TargetUpdateConfig, model: ModelConfig):
-        super().__init__(algo, model, batch_norm_momentum=model.batch_norm_momentum)
+    def __init__(self, algo: AlgoConfig, target: TargetUpdateConfig, model: ModelConfig,
+                 device: torch.device | str = "cpu"):
+        super().__init__(algo, model, device, batch_norm_momentum=model.batch_norm_momentum)
 
     def update(self, obs, action, reward, next_obs, terminated, weight) -> torch.Tensor:
         alpha = self.log_alpha.detach().exp()
@@ -221,8 +229,9 @@ class REDQFloor(_EntropyFloor):
     actor on the ensemble's mean. Every term every update (REDQ's update-to-data ratio is the
     collector's)."""
 
-    def __init__(self, algo: AlgoConfig, target: TargetUpdateConfig, model: ModelConfig):
-        super().__init__(algo, model)
+    def __init__(self, algo: AlgoConfig, target: TargetUpdateConfig, model: ModelConfig,
+                 device: torch.device | str = "cpu"):
+        super().__init__(algo, model, device)
         self.t_critic = _Targets(list(self.critics), target.tau, target.fq)
         self.sub_sample_len = algo.sub_sample_len
         self.log_alpha_range = (math.log(algo.min_alpha), math.log(algo.max_alpha))
@@ -248,15 +257,18 @@ FLOORS = {cls.__name__.removesuffix("Floor").lower(): cls
           for cls in (DDPGFloor, TD3Floor, SACFloor, CrossQFloor, REDQFloor)}
 
 
-def random_batch(batch_size: int, model: ModelConfig, generator: torch.Generator
-                 ) -> tuple[torch.Tensor, ...]:
-    """A replay-shaped batch of plain tensors: obs, action, reward, next obs, terminated, weight."""
+def random_batch(batch_size: int, model: ModelConfig, generator: torch.Generator,
+                 device: torch.device | str = "cpu") -> tuple[torch.Tensor, ...]:
+    """A replay-shaped batch of plain tensors on ``device``: obs, action, reward, next obs,
+    terminated, weight (drawn on the CPU from ``generator``, so every device gets the same
+    batch)."""
     def r(*shape):
         return torch.randn(*shape, generator=generator)
 
     b = batch_size
-    return (r(b, model.obs_dim), r(b, model.action_dim).clamp(-1, 1), r(b, 1), r(b, model.obs_dim),
-            torch.rand(b, 1, generator=generator) < 0.02, torch.rand(b, 1, generator=generator) + 0.5)
+    batch = (r(b, model.obs_dim), r(b, model.action_dim).clamp(-1, 1), r(b, 1), r(b, model.obs_dim),
+             torch.rand(b, 1, generator=generator) < 0.02, torch.rand(b, 1, generator=generator) + 0.5)
+    return tuple(t.to(device) for t in batch)
 
 
 __all__ = ["FLOORS", "CrossQFloor", "DDPGFloor", "REDQFloor", "SACFloor", "TD3Floor",

@@ -130,8 +130,9 @@ def update_rows(cfg, seconds: float, fill: int) -> dict[str, float | None]:
     fns: dict[str, Callable[[], object]] = {}
     if cfg.algo.name in FLOORS:
         torch.manual_seed(0)
-        floor = FLOORS[cfg.algo.name](cfg.algo, cfg.target_update, cfg.model)
-        floor_batch = random_batch(cfg.algo.batch_size, cfg.model, torch.Generator().manual_seed(0))
+        floor = FLOORS[cfg.algo.name](cfg.algo, cfg.target_update, cfg.model, cfg.device)
+        floor_batch = random_batch(cfg.algo.batch_size, cfg.model, torch.Generator().manual_seed(0),
+                                   cfg.device)
         fns["floor"] = lambda: floor.update(*floor_batch)
     torch.manual_seed(0)
     spec = make_env(1, cfg=cfg.env).action_spec
@@ -163,7 +164,7 @@ def loop_rates(cfg_overrides: list[str], algo: str, frames: int) -> dict[str, fl
     from buv.train import train
 
     base = train_config(algo, cfg_overrides)
-    first = base.collector.init_frames + base.collector.frames_per_batch
+    first = base.first_update_frames  # the batch that ends here runs the first updates
     clock = device_clock(base.device)
     cpu, updates, done = [], [], []
     for total in (first, first + frames):
@@ -218,18 +219,23 @@ LOOP_OVERRIDES = ["logger=none", "logger.progress_bar=false", "eval.enabled=fals
                   "checkpoint.enabled=false"]
 
 
+NO_LOOP = {"loop updates/s": None, "loop frames/s": None, "SB3": None, "x SB3": None,
+           "x SB3 range": None}  # a row's loop and SB3 columns where they are not measured
+
+
 def bench_train(algos: list[str], seconds: float, loop_frames: int, sb3_steps: int,
                 fill: int = 20_000, sb3: bool = True, overrides: list[str] = (),
-                pairs: int = PAIRS) -> list[dict]:
+                pairs: int = PAIRS, loop: bool = True) -> list[dict]:
     """One row per algorithm, every figure measured in this process (see the module docstring);
-    ``overrides`` (Hydra syntax) change ``make train``'s config for every row."""
+    ``overrides`` (Hydra syntax) change ``make train``'s config for every row; ``loop=False``
+    measures the update rows alone (the loop and SB3 columns ``n/a``)."""
     rows = []
     for algo in algos:
         cfg = train_config(algo, [*LOOP_OVERRIDES, *overrides])
         row: dict = {"algo": algo, "batch": cfg.algo.batch_size}
         row.update(update_rows(cfg, seconds, fill))
         row.update(loop_and_sb3(cfg, [*LOOP_OVERRIDES, *overrides], loop_frames,
-                                sb3_steps if sb3 else None, pairs))
+                                sb3_steps if sb3 else None, pairs) if loop else NO_LOOP)
         rows.append(row)
     return rows
 

@@ -16,20 +16,27 @@ import torch
 from buv.validation import ConfigError
 
 
-def check_machine(cfg) -> None:
-    """What the config asks of this machine: its device exists, its replay buffer fits."""
-    dev = torch.device(cfg.device)
+def check_device(device: str) -> torch.device:
+    """``device`` as torch's, where this machine has it; else a ``ConfigError`` saying what it
+    has."""
+    dev = torch.device(device)
     if dev.type == "cuda" and not torch.cuda.is_available():
-        raise ConfigError(f"device={cfg.device!r} is not allowed here: torch sees no CUDA GPU "
+        raise ConfigError(f"device={device!r} is not allowed here: torch sees no CUDA GPU "
                           f"(torch {torch.__version__}, CUDA build {torch.version.cuda}); use "
                           "device=cpu, or run where a GPU is visible")
     if dev.type == "cuda" and (dev.index or 0) >= torch.cuda.device_count():
-        raise ConfigError(f"device={cfg.device!r} is not allowed here: torch sees "
+        raise ConfigError(f"device={device!r} is not allowed here: torch sees "
                           f"{torch.cuda.device_count()} GPU(s), cuda:0 to "
                           f"cuda:{torch.cuda.device_count() - 1}")
     if dev.type == "mps" and not torch.backends.mps.is_available():
-        raise ConfigError(f"device={cfg.device!r} is not allowed here: the MPS backend is not "
+        raise ConfigError(f"device={device!r} is not allowed here: the MPS backend is not "
                           "available; use device=cpu")
+    return dev
+
+
+def check_machine(cfg) -> None:
+    """What the config asks of this machine: its device exists, its replay buffer fits."""
+    dev = check_device(cfg.device)
     if dev.type == "cuda":
         memory, where = torch.cuda.get_device_properties(dev.index or 0).total_memory, "GPU"
     else:
