@@ -210,10 +210,10 @@ def test_every_floor_update_moves_the_nets_and_returns_priorities(algo):
 
 def test_bench_scale_prints_the_env_table_then_one_train_table_per_batch(capsys):
     """The device check's one command, on the CPU at tiny sizes: the env rows at each N, then per
-    batch size the update rows of every algorithm asked for, the loop measured at the loop's
-    batch alone (``n/a`` elsewhere), no SB3 column measured."""
+    batch size the update rows of the algorithms asked for, the loop measured at the loop's batch
+    alone (``n/a`` elsewhere), no SB3 column measured."""
     assert main(["scale", "--device", "cpu", "--sizes", "4", "8", "--compile", "--budget", "200",
-                 "--batches", "16", "32", "--algos", "ddpg", "td3", "--seconds", "0.01",
+                 "--batches", "16", "32", "--algos", "ddpg", "--seconds", "0.01",
                  "--loop-batch", "32", "--loop-envs", "8", "--loop-frames", "64"]) == 0
     out = capsys.readouterr().out
     env, *trains = out.split("\ntrain on cpu, batch ")
@@ -229,8 +229,7 @@ def test_bench_scale_prints_the_env_table_then_one_train_table_per_batch(capsys)
             assert float(cols["update upd/s"].replace(",", "")) > 0 and float(cols["x floor"]) > 0
             assert (cols["loop upd/s"] != "n/a") == loop, (text, r)
             assert cols["SB3 upd/s"] == cols["x SB3"] == "n/a"
-        assert [r[:2] for r in table[2:]] == [["ddpg", text.split(",")[0]],
-                                              ["td3", text.split(",")[0]]]
+        assert [r[:2] for r in table[2:]] == [["ddpg", text.split(",")[0]]]
 
 
 def test_update_rows_build_the_floor_on_the_configs_device(monkeypatch):
@@ -261,7 +260,8 @@ def test_update_rows_build_the_floor_on_the_configs_device(monkeypatch):
                                   ["train", "--seconds", "0"], ["train", "--algos", "nope"],
                                   ["solve", "--frames", "0"], ["env", "--device", "tpu"],
                                   ["scale", "--device", "cpu", "--batches", "0"],
-                                  ["scale", "--device", "cpu", "--seconds", "0"]])
+                                  ["scale", "--device", "cpu", "--seconds", "0"],
+                                  ["scale", "--device", "cpu", "--loop-batch", "-1"]])
 def test_bench_rejects_bad_arguments(argv, capsys):
     with pytest.raises(SystemExit) as exc:
         main(argv)

@@ -139,9 +139,11 @@ def main(argv: list[str] | None = None) -> int:
     elif args.what == "scale":
         from buv.bench.scale import bench_scale
 
-        bad = [v for v in [*args.sizes, *args.compile, *args.batches, args.loop_envs] if v < 1]
+        bad = [v for v in [*args.sizes, *args.compile, *args.batches, args.loop_batch,
+                           args.loop_envs] if v < 1]
         if bad:
-            parser.error(f"--sizes/--compile/--batches/--loop-envs values must be >= 1, got {bad}")
+            parser.error("--sizes/--compile/--batches/--loop-batch/--loop-envs values must be "
+                         f">= 1, got {bad}")
         _positive(parser, "--budget/--seconds/--loop-frames",
                   [args.budget, args.seconds, args.loop_frames])
         bench_scale(_device(parser, args.device), args.sizes, args.compile, args.budget,
