@@ -268,6 +268,21 @@ def test_bench_rejects_bad_arguments(argv, capsys):
     assert exc.value.code == 2
 
 
+def test_bench_refuses_a_replay_this_torch_cannot_build_before_measuring(monkeypatch, capsys):
+    import buv.training.machine as machine
+
+    monkeypatch.setattr(machine, "prioritized_replay_loads", lambda: False)
+    tiny = ["--seconds", "0.01", "--loop-frames", "64", "--algos", "ddpg"]  # quick if not refused
+    for argv in (["train", "--no-sb3", *tiny, "--pairs", "1", "--set", "collector.init_frames=64"],
+                 ["scale", "--device", "cpu", *tiny, "--sizes", "4", "--compile", "--budget", "50",
+                  "--batches", "16", "--loop-envs", "8"]):
+        with pytest.raises(SystemExit) as exc:
+            main(argv)
+        assert exc.value.code == 2
+        err = capsys.readouterr()
+        assert "replay=prioritized is not allowed here" in err.err and "|" not in err.out, argv
+
+
 @pytest.mark.skipif(torch.cuda.is_available(), reason="this machine has a CUDA GPU")
 def test_bench_scale_without_a_gpu_says_so_before_measuring(capsys):
     with pytest.raises(SystemExit) as exc:

@@ -328,6 +328,20 @@ def test_machine_checks_name_the_value_and_the_limit():
             check_machine(load_config({"device": "cuda:1"}))
 
 
+def test_prioritized_replay_without_torchrls_extension_is_refused_naming_the_way_out(monkeypatch):
+    """On a torch that TorchRL's extension was not built for, its prioritized sampler cannot be
+    built: said before anything is, with the uniform replay and the pinned torch as the ways on."""
+    import buv.training.machine as machine
+    from buv.config import load_config
+
+    assert machine.prioritized_replay_loads()  # this stack: constraints.txt's pair
+    monkeypatch.setattr(machine, "prioritized_replay_loads", lambda: False)
+    with pytest.raises(machine.ConfigError, match=r"replay=prioritized is not allowed here: "
+                       r"TorchRL's C\+\+ extension .* use replay=uniform"):
+        machine.check_machine(load_config({}))
+    machine.check_machine(load_config({"replay": {"kind": "uniform"}}))
+
+
 # --- the gymnasium env and make_env -----------------------------------------------------------
 @pytest.fixture(scope="module")
 def gym_env():

@@ -37,6 +37,19 @@ def _device(parser, value: str) -> str:
     return value
 
 
+def _machine(parser, overrides: list[str]) -> None:
+    """The parser's error, before anything is measured, where this machine cannot run make
+    train's config with ``overrides`` (its device, its replay: ``buv.train``'s own check)."""
+    from buv.bench.train import LOOP_OVERRIDES, train_config
+    from buv.training.machine import check_machine
+    from buv.validation import ConfigError
+
+    try:
+        check_machine(train_config(None, [*LOOP_OVERRIDES, *overrides]))
+    except ConfigError as err:
+        parser.error(str(err))
+
+
 def main(argv: list[str] | None = None) -> int:
     from buv.algorithms import ALGORITHMS
     from buv.bench.scale import BATCHES, COMPILE, LOOP_BATCH, LOOP_ENVS, SIZES
@@ -133,6 +146,7 @@ def main(argv: list[str] | None = None) -> int:
 
         _positive(parser, "--seconds/--loop-frames/--sb3-steps/--pairs",
                   [args.seconds, args.loop_frames, args.sb3_steps, args.pairs])
+        _machine(parser, args.set)
         print(format_train_rows(bench_train(args.algos, args.seconds, args.loop_frames,
                                             args.sb3_steps, sb3=not args.no_sb3,
                                             overrides=args.set, pairs=args.pairs)))
@@ -146,9 +160,10 @@ def main(argv: list[str] | None = None) -> int:
                          f">= 1, got {bad}")
         _positive(parser, "--budget/--seconds/--loop-frames",
                   [args.budget, args.seconds, args.loop_frames])
-        bench_scale(_device(parser, args.device), args.sizes, args.compile, args.budget,
-                    args.batches, args.algos, args.seconds, args.loop_batch, args.loop_envs,
-                    args.loop_frames, args.set)
+        device = _device(parser, args.device)
+        _machine(parser, [f"device={device}", *args.set])
+        bench_scale(device, args.sizes, args.compile, args.budget, args.batches, args.algos,
+                    args.seconds, args.loop_batch, args.loop_envs, args.loop_frames, args.set)
     else:
         from buv.bench.solve import bench_solve, format_solve_rows
 

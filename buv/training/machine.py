@@ -34,9 +34,29 @@ def check_device(device: str) -> torch.device:
     return dev
 
 
+def prioritized_replay_loads() -> bool:
+    """Whether TorchRL's C++ extension, which holds the prioritized replay's segment trees, loads
+    here: it loads only with the torch it was built against, and where it does not, TorchRL's
+    prioritized sampler cannot be built (docs/performance.md, "the device check")."""
+    try:
+        import torchrl._torchrl  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
 def check_machine(cfg) -> None:
-    """What the config asks of this machine: its device exists, its replay buffer fits."""
+    """What the config asks of this machine: its device exists, its replay can be built and
+    fits."""
     dev = check_device(cfg.device)
+    if cfg.replay.kind == "prioritized" and not prioritized_replay_loads():
+        import torchrl
+
+        raise ConfigError(
+            "replay=prioritized is not allowed here: TorchRL's C++ extension (the prioritized "
+            f"replay's segment trees) does not load with torch {torch.__version__} (torchrl "
+            f"{torchrl.__version__} was built against another torch; constraints.txt pins the "
+            "pair); use replay=uniform, or install the torch of constraints.txt")
     if dev.type == "cuda":
         memory, where = torch.cuda.get_device_properties(dev.index or 0).total_memory, "GPU"
     else:
