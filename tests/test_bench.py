@@ -213,8 +213,9 @@ def test_bench_scale_prints_the_env_table_then_one_train_table_per_batch(capsys)
     batch size the update rows of the algorithms asked for, the loop measured at the loop's batch
     alone (``n/a`` elsewhere), no SB3 column measured."""
     assert main(["scale", "--device", "cpu", "--sizes", "4", "8", "--compile", "--budget", "200",
-                 "--batches", "16", "32", "--algos", "ddpg", "--seconds", "0.01",
-                 "--loop-batch", "32", "--loop-envs", "8", "--loop-frames", "64"]) == 0
+                 "--batches", "16", "32", "--algos", "td3", "--seconds", "0.01",
+                 "--loop-batch", "32", "--loop-envs", "8", "--loop-frames", "64",
+                 "--set", "algo.policy_delay=3"]) == 0  # a key of the algorithm asked for alone
     out = capsys.readouterr().out
     env, *trains = out.split("\ntrain on cpu, batch ")
     rows = _table(env)[2:]
@@ -229,7 +230,7 @@ def test_bench_scale_prints_the_env_table_then_one_train_table_per_batch(capsys)
             assert float(cols["update upd/s"].replace(",", "")) > 0 and float(cols["x floor"]) > 0
             assert (cols["loop upd/s"] != "n/a") == loop, (text, r)
             assert cols["SB3 upd/s"] == cols["x SB3"] == "n/a"
-        assert [r[:2] for r in table[2:]] == [["ddpg", text.split(",")[0]]]
+        assert [r[:2] for r in table[2:]] == [["td3", text.split(",")[0]]]
 
 
 def test_update_rows_build_the_floor_on_the_configs_device(monkeypatch):

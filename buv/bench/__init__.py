@@ -37,15 +37,16 @@ def _device(parser, value: str) -> str:
     return value
 
 
-def _machine(parser, overrides: list[str]) -> None:
+def _machine(parser, algo: str, overrides: list[str]) -> None:
     """The parser's error, before anything is measured, where this machine cannot run make
-    train's config with ``overrides`` (its device, its replay: ``buv.train``'s own check)."""
+    train's config for ``algo`` with ``overrides`` (its device, its replay: ``buv.train``'s own
+    check; an override may name keys of that algorithm alone)."""
     from buv.bench.train import LOOP_OVERRIDES, train_config
     from buv.training.machine import check_machine
     from buv.validation import ConfigError
 
     try:
-        check_machine(train_config(None, [*LOOP_OVERRIDES, *overrides]))
+        check_machine(train_config(algo, [*LOOP_OVERRIDES, *overrides]))
     except ConfigError as err:
         parser.error(str(err))
 
@@ -146,7 +147,7 @@ def main(argv: list[str] | None = None) -> int:
 
         _positive(parser, "--seconds/--loop-frames/--sb3-steps/--pairs",
                   [args.seconds, args.loop_frames, args.sb3_steps, args.pairs])
-        _machine(parser, args.set)
+        _machine(parser, args.algos[0], args.set)
         print(format_train_rows(bench_train(args.algos, args.seconds, args.loop_frames,
                                             args.sb3_steps, sb3=not args.no_sb3,
                                             overrides=args.set, pairs=args.pairs)))
@@ -161,7 +162,7 @@ def main(argv: list[str] | None = None) -> int:
         _positive(parser, "--budget/--seconds/--loop-frames",
                   [args.budget, args.seconds, args.loop_frames])
         device = _device(parser, args.device)
-        _machine(parser, [f"device={device}", *args.set])
+        _machine(parser, args.algos[0], [f"device={device}", *args.set])
         bench_scale(device, args.sizes, args.compile, args.budget, args.batches, args.algos,
                     args.seconds, args.loop_batch, args.loop_envs, args.loop_frames, args.set)
     else:
