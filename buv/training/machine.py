@@ -1,5 +1,5 @@
-"""What a training config asks of the machine it runs on: a device torch sees, and memory for
-the replay buffer. Checked before anything is built (``buv.train.run``), not in
+"""What a training config asks of the machine it runs on: a device torch sees, a replay its
+torch can build, and memory for the replay buffer. Checked before anything is built (``buv.train.run``), not in
 ``TrainConfig.validate``: a checkpoint's config written on a GPU machine must still load on a
 laptop (``buv.load_policy``).
 
