@@ -1,7 +1,7 @@
 """What a training config asks of the machine it runs on: a device torch sees, a replay its
-torch can build, and memory for the replay buffer. Checked before anything is built (``buv.train.run``), not in
-``TrainConfig.validate``: a checkpoint's config written on a GPU machine must still load on a
-laptop (``buv.load_policy``).
+torch can build, and memory for the replay buffer. Checked before anything is built
+(``buv.train.run``), not in ``TrainConfig.validate``: a checkpoint's config written on a GPU
+machine must still load on a laptop (``buv.load_policy``).
 
 (Its own module: ``python -m buv.train``'s functions are pickled by value for joblib / submitit
 workers, and torch's ``backends.mps`` module cannot be pickled.)
