@@ -45,7 +45,7 @@ bench: setup
 	$(PY) -m buv.bench train
 
 # On a machine with a CUDA GPU: the CUDA tests, then the env and train benches at a GPU's sizes
-# (N = 4096-65536 vehicles, batch 128-4096; about 6 minutes on one GPU; docs/performance.md).
+# (N = 4096-65536 vehicles, batch 128-4096; docs/performance.md).
 bench-gpu: setup
 	$(PY) -m pytest -q tests/test_cuda.py
 	$(PY) -m buv.bench scale $(ARGS)

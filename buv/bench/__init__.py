@@ -161,9 +161,8 @@ def main(argv: list[str] | None = None) -> int:
                          f">= 1, got {bad}")
         _positive(parser, "--budget/--seconds/--loop-frames",
                   [args.budget, args.seconds, args.loop_frames])
-        device = _device(parser, args.device)
-        _machine(parser, args.algos[0], [f"device={device}", *args.set])
-        bench_scale(device, args.sizes, args.compile, args.budget, args.batches, args.algos,
+        _machine(parser, args.algos[0], [f"device={args.device}", *args.set])  # device too
+        bench_scale(args.device, args.sizes, args.compile, args.budget, args.batches, args.algos,
                     args.seconds, args.loop_batch, args.loop_envs, args.loop_frames, args.set)
     else:
         from buv.bench.solve import bench_solve, format_solve_rows

@@ -35,14 +35,13 @@ def check_device(device: str) -> torch.device:
 
 
 def prioritized_replay_loads() -> bool:
-    """Whether TorchRL's C++ extension, which holds the prioritized replay's segment trees, loads
-    here: it loads only with the torch it was built against, and where it does not, TorchRL's
-    prioritized sampler cannot be built (docs/performance.md, "the device check")."""
-    try:
-        import torchrl._torchrl  # noqa: F401
-    except ImportError:
-        return False
-    return True
+    """Whether TorchRL's C++ extension, which holds the prioritized replay's segment trees, loaded
+    here: it loads only with the torch it was built against. TorchRL's own import of the trees
+    (None where it failed), which its ``PrioritizedSampler`` refuses to start without
+    (docs/performance.md, "the device check")."""
+    from torchrl.data.replay_buffers.samplers import prioritized
+
+    return prioritized.SumSegmentTreeFp32 is not None and prioritized.MinSegmentTreeFp32 is not None
 
 
 def check_machine(cfg) -> None:
